@@ -8,7 +8,9 @@ The loop (DESIGN.md, executor):
    old plan: every pick is replanned from what is observed);
 3. plan the pick's motions (:mod:`tamp.executor.motions`) and execute them: transit to the
    pre-grasp, straight approach, close and attach, lift and straight retreat, then the target
-   goes home and an obstacle goes to a staging slot;
+   goes home and an obstacle goes to a staging slot -- or, once the staging area is full, to
+   a free spot inside the shelf that blocks neither the target nor the remaining plan
+   (:mod:`tamp.executor.placement`);
 4. repeat until the target is home.
 
 Recoveries, each recorded in the step that needed it:
@@ -20,7 +22,9 @@ Recoveries, each recorded in the step that needed it:
 - ``other_object``: the pick is set aside for this round and the plan's next pick that is
   accessible now is taken instead;
 - ``approach_blocked``: the hand would hit another object on its straight way in (the planar
-  model's disc is smaller than the real hand); that object is relocated first.
+  model's disc is smaller than the real hand); that object is relocated first;
+- ``shelf_placement``: no staging slot took the obstacle (the area is full, or no slot was
+  reachable), so it was put down inside the shelf.
 
 An episode that cannot succeed ends with ``success = False`` and a specific
 ``failure_reason``; it never raises for a planning failure.
@@ -31,7 +35,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -42,11 +46,13 @@ from tamp.executor.motions import (
     MotionFailure,
     MotionSettings,
     PickMotions,
+    PutDownSite,
     Segment,
     plan_delivery,
     plan_pick,
     plan_put_down,
 )
+from tamp.executor.placement import shelf_spots
 from tamp.executor.result import Disturbance, EpisodeResult, Recovery, Step
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.scenario import Event, Scenario
@@ -107,6 +113,11 @@ class EpisodeOptions:
         Spacing of the alternative directions tried after an IK failure (deg).
     max_directions : int
         Directions tried per pick.
+    staging_slots : int | None
+        Staging-table slots in use (``None``: all of them). Fewer slots make relocated
+        obstacles go into the shelf sooner (tests, small tables).
+    shelf_spots : int
+        Spots inside the shelf tried for an obstacle once no staging slot takes it.
     max_blocked_directions : int
         Directions tried when the hand's footprint meets a neighbour in every direction
         (the footprint is conservative; the 3D checks decide).
@@ -142,6 +153,8 @@ class EpisodeOptions:
     hand_radius: float | None = HAND_RADIUS
     search_half_angle_deg: float = 70.0
     max_blocked_directions: int = 3
+    staging_slots: int | None = None
+    shelf_spots: int = 6
 
     @property
     def mode(self) -> str:
@@ -154,7 +167,7 @@ class _Attempt:
     recoveries: list[Recovery] = field(default_factory=list)
     failure: MotionFailure | None = None
     phi: float = math.nan
-    slot: tuple[float, float] | None = None
+    site: PutDownSite | None = None
     plan_time_s: float = 0.0
 
 
@@ -178,6 +191,8 @@ class _Episode:
         self.relocated: list[str] = []
         self.steps: list[Step] = []
         self.free_slots = list(world.staging.slots(self.scene0.robot.base))
+        if options.staging_slots is not None:
+            del self.free_slots[options.staging_slots:]
         self.planning_s = 0.0
         self.initial_plan: tuple[str, ...] = ()
         self._released: str | None = None
@@ -396,8 +411,8 @@ class _Episode:
                     break
                 pick, poses = result
                 held = HeldObject(obj.id, poses.grasp_from_object)
-                rest = self._plan_rest(obj, held, pick.q_end, checkers, settings, is_target,
-                                       attempt)
+                rest = self._plan_rest(scene, obj, held, pick.q_end, checkers, settings,
+                                       is_target, attempt)
                 if isinstance(rest, MotionFailure):
                     attempt.failure = rest
                     break
@@ -428,18 +443,32 @@ class _Episode:
         return plan_pick(self.world, obj, phi, scene, self.world.arm_q(), checkers, settings,
                          self.rng, inject_planner_failure=self.faults.take("planner"))
 
-    def _plan_rest(self, obj, held, q_start, checkers, settings, is_target, attempt):
+    def _plan_rest(self, scene, obj, held, q_start, checkers, settings, is_target, attempt):
         if is_target:
             return plan_delivery(self.world, held, q_start, checkers, settings)
-        failure: MotionFailure | None = None
-        for slot in self.free_slots:
-            result = plan_put_down(self.world, obj, held, slot, q_start, checkers, settings,
+        failures: list[MotionFailure] = []
+        for site in self._put_down_sites(scene, obj.id):
+            result = plan_put_down(self.world, obj, held, site, q_start, checkers, settings,
                                    self.rng)
             if not isinstance(result, MotionFailure):
-                attempt.slot = slot
+                attempt.site = site
+                if site.in_shelf:
+                    attempt.recoveries.append(Recovery("shelf_placement", (
+                        f"{obj.id}: no staging slot took it; put down inside the shelf at "
+                        f"({site.x:.3f}, {site.y:.3f})")))
                 return result
-            failure = result
-        return failure or MotionFailure("placement", "the staging area is full")
+            _log.debug("put-down of %s at %s failed: %s", obj.id, site, result.detail)
+            failures.append(result)
+        detail = f" (last: {failures[-1].detail})" if failures else ""
+        return MotionFailure("placement", f"no staging slot or free spot inside the shelf "
+                                          f"takes {obj.id}{detail}")
+
+    def _put_down_sites(self, scene: Scene, object_id: str) -> Iterator[PutDownSite]:
+        """Staging slots first; free spots inside the shelf only once none of them worked."""
+        for slot in self.free_slots:
+            yield PutDownSite.staging_slot(slot, scene.robot.base)
+        for spot in shelf_spots(scene, object_id, self.method, limit=self.options.shelf_spots):
+            yield PutDownSite(spot.x, spot.y, spot.phi, in_shelf=True)
 
     # --------------------------------------------------------------- execute
     def _execute(self, decision: Decision, attempt: _Attempt, scene: Scene) -> None:
@@ -448,9 +477,10 @@ class _Episode:
         for motions in attempt.motions:
             planners.append(motions.planner)
             for segment in motions.segments:
-                self._run_segment(segment, attempt.slot)
-        if attempt.slot is not None:
-            self.free_slots.remove(attempt.slot)
+                self._run_segment(segment, attempt.site)
+        if attempt.site is not None and not attempt.site.in_shelf:
+            self.free_slots.remove(attempt.site.xy)
+        site = attempt.site
         recoveries = list(attempt.recoveries)
         recoveries += [Recovery("planner_budget", f"OMPL first attempt: {reason}; the retry "
                                                   f"with a bigger budget succeeded")
@@ -459,12 +489,14 @@ class _Episode:
             object=decision.object, is_target=decision.object == scene.target,
             approach_deg=math.degrees(attempt.phi) % 360.0, planned_deg=decision.approach_deg,
             planner=planners[0], plan_time_s=attempt.plan_time_s,
-            duration_s=self.controller.time_s - start, placed_at=attempt.slot,
+            duration_s=self.controller.time_s - start,
+            placed_at=None if site is None else site.xy,
+            placed_in=None if site is None else ("shelf" if site.in_shelf else "staging"),
             recoveries=tuple(recoveries)))
         _log.info("step %d: %s along %.1f deg (%.1f s)", len(self.steps), decision.object,
                   self.steps[-1].approach_deg, self.steps[-1].duration_s)
 
-    def _run_segment(self, segment: Segment, slot: tuple[float, float] | None) -> None:
+    def _run_segment(self, segment: Segment, site: PutDownSite | None) -> None:
         c, w = self.controller, self.world
         if segment.kind == "move":
             assert segment.trajectory is not None
@@ -474,16 +506,18 @@ class _Episode:
                 self._released = None
         elif segment.kind == "close":
             assert segment.object_id is not None
-            self.at_grasp[segment.object_id] = w.object_pose(segment.object_id)
+            # The first grasp is the one that judges it: a later one finds it where it was put.
+            self.at_grasp.setdefault(segment.object_id, w.object_pose(segment.object_id))
             c.hold_contacts(segment.object_id, False)
             w.attach(segment.object_id, segment.grasp_from_object,
                      constraint=self.options.physics)
             c.fingers("closed")
         elif segment.kind == "release":
-            assert segment.object_id is not None and slot is not None
+            assert segment.object_id is not None and site is not None
             w.detach(segment.object_id)
             c.fingers("preshape")
-            c.place_kinematically(segment.object_id, slot[0], slot[1], w.staging.top_z)
+            c.place_kinematically(segment.object_id, site.x, site.y,
+                                  0.0 if site.in_shelf else w.staging.top_z)
             c.settle()
             self._released = segment.object_id
 

@@ -221,14 +221,17 @@ FALLBACK_SPEED_SCALE = 0.25
 
 def _line(world: World, start: np.ndarray, end: np.ndarray, q_start: np.ndarray,
           checker: CollisionChecker, held: HeldObject | None, settings: MotionSettings,
-          rng: np.random.Generator) -> tuple[Trajectory, np.ndarray] | None:
+          rng: np.random.Generator, *, detour: bool = True
+          ) -> tuple[Trajectory, np.ndarray] | None:
     """A slow straight move of the grasp frame from ``start`` to ``end`` (4x4 poses).
 
     First a true Cartesian line: IK at every 1 cm, no joint jump, every waypoint checked. Near
     a wrist singularity that line can need a branch flip; then the move falls back to an OMPL
     path between the line's end configurations, checked the same way (same checker, same held
     object) and timed at :data:`FALLBACK_SPEED_SCALE` of the joint limits: not straight, but
-    just as collision-free and slow.
+    just as collision-free and slow. ``detour=False`` forbids that fallback: a checker that
+    lets the hand touch an object (approach, withdrawal) only vouches for a straight line,
+    since in physics a wandering path would push the object it is allowed to touch.
     """
     poses = cartesian_waypoints(start, end, CARTESIAN_STEP)
     path = solve_ik_path(world, poses, q_start, checker, held=held,
@@ -238,6 +241,8 @@ def _line(world: World, start: np.ndarray, end: np.ndarray, q_start: np.ndarray,
         positions = np.array([pose[:3, 3] for pose in poses])
         return (cartesian_trajectory(path, positions, robot.max_velocity_array,
                                      settings.approach_speed), path[-1])
+    if not detour:
+        return None
     goal = solve_ik(world, end, seeds=(q_start, robot.home_array), rng=rng, checker=checker,
                     held=held, options=settings.ik)
     if goal is None:
@@ -338,7 +343,7 @@ def plan_pick(world: World, obj: SceneObject, phi: float, scene: Scene, q_start:
             return MotionFailure("ik", f"no verified IK for {obj.id} at "
                                        f"{math.degrees(phi) % 360:.1f} deg")
         approach = _line(world, poses.pre_grasp, poses.grasp, ik.pre_grasp.q, checkers.touching,
-                         None, settings, rng)
+                         None, settings, rng, detour=False)
         if approach is None:
             line = cartesian_waypoints(poses.pre_grasp, poses.grasp, CARTESIAN_STEP)
             blocking = tuple(b for b in _hits_on_line(world, line, ik.pre_grasp.q,
@@ -388,52 +393,100 @@ def plan_delivery(world: World, held: HeldObject, q_start: np.ndarray, checkers:
                        (query.retried_after,) if query.retried_after else ())
 
 
-def plan_put_down(world: World, obj: SceneObject, held: HeldObject, slot: tuple[float, float],
+@dataclass(frozen=True)
+class PutDownSite:
+    """Where a held obstacle is put down, and how the hand gets there.
+
+    Attributes
+    ----------
+    x, y : float
+        Object centre at the site (m, world frame).
+    phi : float
+        World direction (rad) the object would be pulled out along from there: the hand
+        axis points along ``-phi`` at the release, and withdraws along ``phi``.
+    in_shelf : bool
+        ``False``: a staging-table slot, reached from above and lowered onto. ``True``: a spot
+        inside the shelf (:mod:`tamp.executor.placement`), reached the way a pick leaves:
+        carried in straight along ``-phi`` at the retreat height, then lowered.
+    """
+
+    x: float
+    y: float
+    phi: float
+    in_shelf: bool = False
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        return (self.x, self.y)
+
+    @classmethod
+    def staging_slot(cls, slot: tuple[float, float], base_xy: tuple[float, float]
+                     ) -> PutDownSite:
+        """A staging slot, the hand coming from the robot base's side."""
+        return cls(slot[0], slot[1], math.atan2(base_xy[1] - slot[1], base_xy[0] - slot[0]))
+
+
+def plan_put_down(world: World, obj: SceneObject, held: HeldObject, site: PutDownSite,
                   q_start: np.ndarray, checkers: Checkers, settings: MotionSettings,
                   rng: np.random.Generator) -> PickMotions | MotionFailure:
-    """Carry the held obstacle to a staging slot, put it down, withdraw and go home.
+    """Carry the held obstacle to ``site``, put it down, withdraw and go home.
 
-    The hand comes to the slot along the line from the robot base, with the same side grasp it
-    picked with, so the object stands upright at ``slot`` on the table.
+    The object keeps its place in the hand, so it stands upright at the site. Both the staging
+    table's top and the shelf floor are the plane z = 0 of the world.
     """
     t0 = time.perf_counter()
-    table_z = world.staging.top_z
-    base_x, base_y = world.scene.robot.base
-    phi = math.atan2(base_y - slot[1], base_x - slot[0])
-    # The object keeps its place in the hand: world_from_grasp = world_from_object @ inv(held).
+    floor_z = 0.0 if site.in_shelf else world.staging.top_z
+    where = f"{'shelf spot' if site.in_shelf else 'slot'} ({site.x:.3f}, {site.y:.3f})"
+    # world_from_grasp = world_from_object @ inv(grasp_from_object).
     grasp_from_object = held.matrix
-    place = side_grasp_frame((0.0, 0.0, 0.0), phi)
-    object_position = np.array([slot[0], slot[1], table_z + obj.height / 2.0])
+    place = side_grasp_frame((0.0, 0.0, 0.0), site.phi)
+    object_position = np.array([site.x, site.y, floor_z + obj.height / 2.0])
     place[:3, 3] = object_position - place[:3, :3] @ grasp_from_object[:3, 3]
     above = place.copy()
     above[2, 3] += settings.grasp.lift
-    u = np.array([math.cos(phi), math.sin(phi), 0.0])
+    u = np.array([math.cos(site.phi), math.sin(site.phi), 0.0])
+    entry = above
+    if site.in_shelf:
+        # The pick's own retreat, run backwards: from outside the shelf front straight in.
+        poses = grasp_poses(site.xy, obj.radius, obj.height, site.phi, world.scene,
+                            settings.grasp)
+        entry = place.copy()
+        entry[:3, 3] += poses.retreat[:3, 3] - poses.grasp[:3, 3]
     withdraw = place.copy()
     withdraw[:3, 3] += (obj.radius + settings.grasp.standoff) * u
     with world.preserved():
-        above_ik = solve_ik(world, above, seeds=(q_start, world.robot.home_array), rng=rng,
+        entry_ik = solve_ik(world, entry, seeds=(q_start, world.robot.home_array), rng=rng,
                             checker=checkers.holding, held=held, options=settings.ik)
-        if above_ik is None:
-            return MotionFailure("ik", f"no verified IK above slot {slot}")
-        lower = _line(world, above, place, above_ik.q, checkers.lifting, held, settings, rng)
+        if entry_ik is None:
+            return MotionFailure("ik", f"no verified IK to reach {where}")
+        carry = None
+        q_above = entry_ik.q
+        if site.in_shelf:
+            carry = _line(world, entry, above, entry_ik.q, checkers.holding, held, settings,
+                          rng)
+            if carry is None:
+                return MotionFailure("cartesian", f"no smooth carry into {where}")
+            q_above = carry[1]
+        lower = _line(world, above, place, q_above, checkers.lifting, held, settings, rng)
         if lower is None:
-            return MotionFailure("cartesian", f"no smooth lowering onto slot {slot}")
-        transfer_query = plan_joint_motion(world, q_start, above_ik.q, checkers.holding, held,
+            return MotionFailure("cartesian", f"no smooth lowering onto {where}")
+        transfer_query = plan_joint_motion(world, q_start, entry_ik.q, checkers.holding, held,
                                            settings)
         transfer = transfer_query.result
         if not transfer.success:
             return MotionFailure("transfer", f"transfer of {obj.id}: {transfer.reason}",
                                  motion_reason=transfer.reason)
-        # After the release the object stands at the slot: check the withdrawal against it.
-        world.set_object_pose(obj.id, world.standing_pose(obj.id, slot[0], slot[1], table_z))
+        # After the release the object stands at the site: check the withdrawal against it.
+        world.set_object_pose(obj.id, world.standing_pose(obj.id, site.x, site.y, floor_z))
         with make_collision_fn(world, margin=settings.margin,
                                fingers=world.robot.finger_positions("preshape"),
                                ignore=(("hand", obj.id),)) as after_touching, \
                 make_collision_fn(world, margin=settings.margin,
                                   fingers=world.robot.finger_positions("preshape")) as after:
-            back = _line(world, place, withdraw, lower[1], after_touching, None, settings, rng)
+            back = _line(world, place, withdraw, lower[1], after_touching, None, settings, rng,
+                         detour=False)
             if back is None:
-                return MotionFailure("cartesian", f"no smooth withdrawal from slot {slot}")
+                return MotionFailure("cartesian", f"no smooth withdrawal from {where}")
             home_query = plan_joint_motion(world, back[1], world.robot.home_array, after,
                                            None, settings)
         home = home_query.result
@@ -442,6 +495,7 @@ def plan_put_down(world: World, obj: SceneObject, held: HeldObject, slot: tuple[
                                  motion_reason=home.reason)
     segments = (
         Segment("move", "transfer", _timed(world, transfer.path)),
+        *((Segment("move", "carry", carry[0]),) if carry is not None else ()),
         Segment("move", "lower", lower[0]),
         Segment("release", "release", object_id=obj.id),
         Segment("move", "withdraw", back[0]),

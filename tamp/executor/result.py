@@ -45,6 +45,8 @@ class Step:
         Simulated robot time of this step's trajectories and gripper actions (s).
     placed_at : tuple[float, float] | None
         Where a relocated obstacle was put down (world xy, m); None for the target.
+    placed_in : str | None
+        ``staging`` (the staging table) or ``shelf`` (a free spot inside the shelf).
     recoveries : tuple[Recovery, ...]
     """
 
@@ -56,6 +58,7 @@ class Step:
     plan_time_s: float
     duration_s: float
     placed_at: tuple[float, float] | None
+    placed_in: str | None = None
     recoveries: tuple[Recovery, ...] = ()
 
 
@@ -118,6 +121,7 @@ class EpisodeResult:
                  "planned_deg": round(s.planned_deg, 3), "planner": s.planner,
                  "plan_time_s": round(s.plan_time_s, 4), "duration_s": round(s.duration_s, 3),
                  "placed_at": None if s.placed_at is None else [round(v, 4) for v in s.placed_at],
+                 "placed_in": s.placed_in,
                  "recoveries": [asdict(r) for r in s.recoveries]}
                 for s in self.steps
             ],

@@ -1,0 +1,142 @@
+"""Where a relocated obstacle goes when the staging area is full: free space inside the shelf.
+
+A spot inside the shelf is acceptable for object o when, with o standing there,
+
+1. o overlaps nothing and stays clear of the walls by its corridor half-width;
+2. o is accessible itself (the exact interval-union test), along a direction that leaves
+   between the walls and where the preshaped hand's footprint meets no other object: the
+   put-down is the pull-out run backwards, so this is the direction the hand brings o in;
+3. o blocks neither the target nor the remaining plan: the task layer's plan for the scene
+   with o at the spot never picks o, and needs no more relocations than the plan for the
+   scene with o gone (as if it had gone to the staging area).
+
+Candidates lie on a square grid over the shelf interior and are tried farthest from the target
+first, so a put-down stays out of the target's way even when the plan changes later.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from tamp.executor.hand import hand_hits, leaves_between_walls
+from tamp.scene import Scene, SceneError, SceneObject
+from tamp.task.geometry import Layout, free_intervals, wrap
+from tamp.task.plan import Plan
+
+#: Spacing of the candidate grid (m).
+GRID_STEP = 0.02
+
+
+@dataclass(frozen=True)
+class ShelfSpot:
+    """A place inside the shelf for a relocated object.
+
+    Attributes
+    ----------
+    x, y : float
+        Object centre (m, world frame).
+    phi : float
+        World direction (rad) along which the object could be pulled out again; the hand
+        brings it in along ``-phi``.
+    """
+
+    x: float
+    y: float
+    phi: float
+
+
+def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *,
+                limit: int = 4, step: float = GRID_STEP) -> tuple[ShelfSpot, ...]:
+    """Up to ``limit`` acceptable spots for ``object_id``, best first.
+
+    Spots where the hand's footprint (:func:`~tamp.executor.hand.hand_hits`, conservative)
+    meets no other object come first; the 3D checks of the put-down decide.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene as observed before the pick, with ``object_id`` still at its place.
+    object_id : str
+        The obstacle being relocated (never the target).
+    method : callable
+        The task layer's planner, ``Scene -> Plan``.
+    limit : int
+        Most spots returned.
+    step : float
+        Grid spacing (m).
+
+    Returns
+    -------
+    tuple of ShelfSpot
+        Empty when no spot inside the shelf satisfies the three rules.
+    """
+    obj = scene.object(object_id)
+    rest = scene.without([object_id])
+    baseline = method(rest)
+    if not baseline.feasible:
+        return ()
+    budget = len(baseline.relocations or ())
+    target = scene.object(scene.target)
+    others = np.array([[o.x, o.y, o.radius] for o in rest.objects])
+    keep_off = obj.radius + scene.safety_margin + scene.robot.gripper_radius
+    xs = np.arange(keep_off, scene.shelf.width - keep_off + 1e-9, step)
+    ys = np.arange(keep_off, scene.shelf.depth - keep_off + 1e-9, step)
+    grid = np.array([(x, y) for x in xs for y in ys])
+    if grid.size == 0:
+        return ()
+    gaps = np.hypot(grid[:, None, 0] - others[None, :, 0], grid[:, None, 1] - others[None, :, 1])
+    clear = np.all(gaps > others[None, :, 2] + obj.radius + scene.safety_margin, axis=1)
+    ranked = []
+    for x, y in grid[clear]:
+        placed = _placed(rest, obj.moved(x, y))
+        found = None if placed is None else _put_down_direction(placed, object_id)
+        if found is None:
+            continue
+        phi, hits = found
+        far = -math.hypot(x - target.x, y - target.y)
+        ranked.append((hits, round(far, 9), float(x), float(y), phi, placed))
+    ranked.sort(key=lambda r: r[:4])
+    out: list[ShelfSpot] = []
+    for _, _, x, y, phi, placed in ranked:
+        plan = method(placed)
+        if not plan.feasible or object_id in (plan.relocations or ()):
+            continue
+        if len(plan.relocations or ()) > budget:
+            continue
+        out.append(ShelfSpot(x, y, phi))
+        if len(out) >= limit:
+            break
+    return tuple(out)
+
+
+def _placed(rest: Scene, placed_obj: SceneObject) -> Scene | None:
+    try:
+        return rest.with_objects((*rest.objects, placed_obj))
+    except SceneError:  # too close to a wall or a neighbour for the scene contract
+        return None
+
+
+def _put_down_direction(scene: Scene, object_id: str) -> tuple[float, int] | None:
+    """The free direction (rad) with the fewest hand hits, nearest the front; and that count.
+
+    ``None`` if the object is not accessible at all between the walls.
+    """
+    layout = Layout.from_scene(scene)
+    i = layout.index(object_id)
+    free = free_intervals(layout, i, layout.all_present())
+    best = None
+    for lo, hi in free.tolist():
+        for theta in np.arange(math.ceil(math.degrees(lo)), math.degrees(hi) + 1e-9, 1.0):
+            phi = float(wrap(layout.phi0[i] + math.radians(theta)))
+            if not leaves_between_walls(scene, object_id, phi):
+                continue
+            key = (len(hand_hits(scene, object_id, phi)), abs(theta))
+            if best is None or key < best[0]:
+                best = (key, phi)
+    if best is None:
+        return None
+    return best[1], best[0][0]

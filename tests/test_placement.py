@@ -1,0 +1,88 @@
+"""Specifications of the in-shelf placement fallback (used once the staging area is full)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.placement import shelf_spots
+from tamp.generator import GeneratorOptions, generate
+from tamp.scene import Scene, SceneObject
+from tamp.task.geometry import Layout, free_intervals, in_intervals, wrap
+from tamp.task.methods import get_method
+
+ROOT = Path(__file__).resolve().parents[1]
+VFH = get_method("vfh")
+
+
+def default_scene() -> Scene:
+    return Scene.load(ROOT / "scenes" / "default.json")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_every_spot_obeys_the_three_rules(seed: int) -> None:
+    scene = generate(GeneratorOptions(n=8), seed)
+    plan = VFH(scene)
+    assert plan.relocations, "the generator draws blocked targets"
+    obstacle = plan.relocations[0]
+    obj = scene.object(obstacle)
+    rest = scene.without([obstacle])
+    budget = len(VFH(rest).relocations)
+    spots = shelf_spots(scene, obstacle, VFH, limit=3)
+    assert len(spots) == 3, "eight objects leave room for three spots"
+    for spot in spots:
+        # 1. it overlaps nothing (the scene contract validates it) ...
+        placed = rest.with_objects((*rest.objects, obj.moved(spot.x, spot.y)))
+        # 2. ... the object is accessible there, along the direction returned ...
+        layout = Layout.from_scene(placed)
+        i = layout.index(obstacle)
+        theta = float(wrap(spot.phi - layout.phi0[i]))
+        assert in_intervals(free_intervals(layout, i, layout.all_present()), theta)
+        # 3. ... and it blocks neither the target nor the rest of the plan.
+        after = VFH(placed)
+        assert after.feasible
+        assert obstacle not in after.relocations
+        assert len(after.relocations) <= budget
+
+
+def test_spots_far_from_the_target_come_first_among_equals() -> None:
+    scene = default_scene()
+    spots = shelf_spots(scene, "o2", VFH, limit=6)
+    assert spots
+    target = scene.object(scene.target)
+    assert all(math.hypot(s.x - target.x, s.y - target.y) > 0.1 for s in spots)
+
+
+def test_a_full_shelf_offers_no_spot() -> None:
+    # A row of objects across the whole front: any other place is behind them (blocked), and
+    # a place in the row would overlap.
+    shelf = default_scene().shelf
+    row = [SceneObject(id=f"f{k}", x=0.06 + 0.08 * k, y=0.06, radius=0.035, height=0.12)
+           for k in range(7)]
+    back = SceneObject(id="t", x=0.30, y=0.40, radius=0.035, height=0.12)
+    scene = replace(default_scene(), shelf=shelf, objects=(*row, back), target="t").validated()
+    assert shelf_spots(scene, "f3", VFH) == ()
+
+
+def test_with_no_staging_slot_the_obstacle_goes_into_the_shelf_and_the_target_comes_out() -> None:
+    scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
+    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=0))
+    assert result.success, result.failure_reason
+    moved = [s for s in result.steps if not s.is_target]
+    assert moved and all(s.placed_in == "shelf" for s in moved)
+    assert any(r.kind == "shelf_placement" for s in moved for r in s.recoveries)
+    for step in moved:  # each put-down spot is inside the shelf
+        x, y = step.placed_at
+        assert 0.0 < x < scene.shelf.width and 0.0 < y < scene.shelf.depth
+    assert result.to_json_dict()["steps"][0]["placed_in"] == "shelf"
+
+
+def test_when_neither_staging_nor_shelf_takes_the_obstacle_the_episode_says_placement() -> None:
+    scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
+    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=0, shelf_spots=0))
+    assert not result.success
+    assert result.failure_reason.startswith("placement_failed: no staging slot or free spot")
