@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 from tamp.paths import DEFAULT_SCENE
 from tamp.scene import Scene, SceneError
@@ -156,8 +157,8 @@ def _episode_options(method: str, planner: str, seed: int, kinematic: bool,
 def _episode_summary(result: Any) -> str:
     lines = []
     for k, step in enumerate(result.steps, 1):
-        what = "target" if step.is_target else f"-> slot ({step.placed_at[0]:.2f}, " \
-            f"{step.placed_at[1]:.2f})"
+        what = "target" if step.is_target else f"-> {step.placed_in} " \
+            f"({step.placed_at[0]:.2f}, {step.placed_at[1]:.2f})"
         lines.append(f"  step {k}: {step.object:<6} along {step.approach_deg:6.1f} deg  "
                      f"{what:<22} {step.duration_s:6.1f} s robot, {step.plan_time_s:5.2f} s "
                      f"planning" + (f", {len(step.recoveries)} recoveries"
@@ -243,7 +244,7 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
         sys.exit(1)
 
 
-def _seeds(seeds: int | None, seed_range: str | None) -> range:
+def _seeds(seeds: int | None, seed_range: str | None, default: int = 10) -> range:
     if seed_range is not None:
         try:
             first, last = (int(v) for v in seed_range.split(":"))
@@ -252,40 +253,76 @@ def _seeds(seeds: int | None, seed_range: str | None) -> range:
         if last <= first:
             raise UserError(f"--seed-range {seed_range}: B must be larger than A")
         return range(first, last)
-    return range(seeds if seeds is not None else 10)
+    return range(seeds if seeds is not None else default)
+
+
+def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
+                methods: tuple[str, ...], mode: str, scenes_dir: Path | None) -> list[Any]:
+    """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
+    from tamp.bench.runner import Job, scene_files
+
+    if scenes_dir is None:
+        return [Job(n=n, seed=seed, method=m, mode=mode) for n in n_values for seed in seeds
+                for m in methods]
+    if ctx.get_parameter_source("n_values") is ParameterSource.COMMANDLINE:
+        raise UserError("--n and --scenes exclude each other: a scene file fixes its N")
+    return [Job.from_file(f, seed, m, mode) for f in scene_files(scenes_dir) for seed in seeds
+            for m in methods]
 
 
 @main.command()
 @click.option("--n", "n_values", type=click.IntRange(2), multiple=True,
               default=(4, 6, 8, 10), show_default=True, help="Object counts (repeat the flag).")
-@click.option("--seeds", type=click.IntRange(1), help="Seeds 0..K-1 per N (default 10).")
-@click.option("--seed-range", help="Seeds A..B-1 per N, as A:B.")
+@click.option("--scenes", "scenes_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Run on every *.json scene in this folder (sorted) instead of generated "
+                   "instances; the seeds then only seed the episodes (default: seed 0).")
+@click.option("--seeds", type=click.IntRange(1),
+              help="Seeds 0..K-1 per N or scene file (default 10; 1 with --scenes).")
+@click.option("--seed-range", help="Seeds A..B-1 per N or scene file, as A:B.")
 @click.option("--methods", "methods", type=click.Choice(list(METHODS)), multiple=True,
               default=("vfh", "baseline", "gaussian", "optimal"), show_default=True)
 @click.option("--mode", type=click.Choice(["planar", "kinematic", "physics"]),
               default="planar", show_default=True)
-@click.option("--workers", type=click.IntRange(1), default=2, show_default=True)
+@click.option("--workers", type=click.IntRange(1), default=2, show_default=True,
+              help="Local worker processes (unused with --cluster).")
+@click.option("--cluster", metavar="ADDRESS",
+              help="Run the jobs on this Dask scheduler (e.g. tcp://HOST:8786) instead.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               required=True, help="Folder for episodes.jsonl and the reports.")
 @click.option("--resume/--no-resume", default=True, show_default=True,
               help="Skip episodes already in the JSONL.")
+@click.pass_context
 @user_errors
-def bench(n_values: tuple[int, ...], seeds: int | None, seed_range: str | None,
-          methods: tuple[str, ...], mode: str, workers: int, out_dir: Path,
-          resume: bool) -> None:
+def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None,
+          seeds: int | None, seed_range: str | None, methods: tuple[str, ...], mode: str,
+          workers: int, cluster: str | None, out_dir: Path, resume: bool) -> None:
     """Run every method on the same seeded instances; append JSONL; write the reports."""
     from tamp.bench.report import write_reports
-    from tamp.bench.runner import Job, run_batch
+    from tamp.bench.runner import run_batch
 
-    jobs = [Job(n=n, seed=seed, method=m, mode=mode) for n in n_values
-            for seed in _seeds(seeds, seed_range) for m in methods]
+    # One episode per scene file unless asked: a file is one instance, not a distribution.
+    seed_values = _seeds(seeds, seed_range, default=1 if scenes_dir is not None else 10)
+    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir)
+    backend = None
+    if cluster is not None:
+        from tamp.bench.cluster import DaskBackend
+
+        backend = DaskBackend(cluster, verbose=(ctx.obj or {}).get("verbose", False))
     out = out_dir / "episodes.jsonl"
-    if not resume and out.exists():
-        out.unlink()
-    finished = sum(1 for _ in run_batch(jobs, out, workers=workers, resume=resume))
+    finished = _drain(run_batch(jobs, out, workers=workers, resume=resume, backend=backend))
     md, table = write_reports(out_dir)
     click.echo(f"{finished} new episodes ({len(jobs)} requested) in {out}; reports: {md}, "
                f"{table}")
+
+
+def _drain(records: Any) -> int:
+    """Count a batch's records; a cluster that fails is a one-line error."""
+    from tamp.bench.cluster import ClusterError
+
+    try:
+        return sum(1 for _ in records)
+    except ClusterError as exc:
+        raise UserError(str(exc)) from None
 
 
 @main.command()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from tamp.bench.report import write_reports
@@ -125,3 +126,111 @@ def test_a_killed_bench_resumes_where_it_stopped(tmp_path: Path) -> None:
     assert resumed.returncode == 0, resumed.stderr
     keys = [r["key"] for r in read_records(out)]
     assert len(keys) == len(set(keys)) == 4000
+
+
+def test_every_record_names_the_gaussian_threshold_it_used(tmp_path: Path) -> None:
+    from tamp.task.gaussian import TUNED_THRESHOLD
+
+    records = run(tmp_path / "episodes.jsonl", jobs(range(2)))
+    for r in records:
+        expected = TUNED_THRESHOLD if r["method"] == "gaussian" else None
+        assert r["gaussian_threshold"] == expected, r["key"]
+    crashed = run_job(Job(600, 0, "gaussian", "planar"))
+    assert crashed["gaussian_threshold"] == TUNED_THRESHOLD
+
+
+# ------------------------------------------------------------------ --scenes DIR
+@pytest.fixture
+def scene_dir(tmp_path: Path) -> Path:
+    """Three scene files (not written in name order) and a file that is not a scene."""
+    from tamp.generator import GeneratorOptions, generate
+
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    for name, n, seed in (("shelf-b", 6, 1), ("shelf-a", 4, 2), ("shelf-c", 8, 3)):
+        generate(GeneratorOptions(n=n), seed).save(folder / f"{name}.json")
+    (folder / "notes.txt").write_text("not a scene")
+    return folder
+
+
+def bench_scenes(scene_dir: Path, out: Path, *extra: str):
+    return CliRunner().invoke(main, ["bench", "--scenes", str(scene_dir), "--out", str(out),
+                                     "--workers", "1", *extra])
+
+
+def test_scenes_runs_every_method_on_every_scene_file_in_name_order(scene_dir: Path,
+                                                                     tmp_path: Path) -> None:
+    from tamp.scene import Scene
+    from tamp.task.methods import plan
+
+    out = tmp_path / "out"
+    result = bench_scenes(scene_dir, out, "--seeds", "2")
+    assert result.exit_code == 0, result.output
+    records = read_records(out / "episodes.jsonl")
+    assert len(records) == 3 * 2 * len(METHODS)
+    assert [r["scene"] for r in records[::2 * len(METHODS)]] == ["shelf-a", "shelf-b", "shelf-c"]
+    assert len({r["key"] for r in records}) == len(records)
+    for r in records:
+        scene = Scene.load(scene_dir / f"{r['scene']}.json")
+        assert r["n"] == len(scene.objects) and r["seed"] in (0, 1)
+        expected = plan(scene, r["method"]).relocations
+        assert r["relocations"] == (None if expected is None else len(expected))
+    again = bench_scenes(scene_dir, out, "--seeds", "2")
+    assert again.exit_code == 0 and again.stdout.startswith("0 new episodes"), again.output
+
+
+def test_scenes_default_to_one_episode_per_file_and_resume_by_content(scene_dir: Path,
+                                                                      tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert bench_scenes(scene_dir, out, "--methods", "vfh").exit_code == 0
+    records = read_records(out / "episodes.jsonl")
+    assert [(r["scene"], r["seed"]) for r in records] == [("shelf-a", 0), ("shelf-b", 0),
+                                                           ("shelf-c", 0)]
+    # Renaming the folder keeps the keys; editing a scene makes it a new instance.
+    moved = scene_dir.rename(tmp_path / "elsewhere")
+    assert bench_scenes(moved, out, "--methods", "vfh").stdout.startswith("0 new episodes")
+    edited = json.loads((moved / "shelf-b.json").read_text())
+    edited["name"] = "shelf-b-edited"
+    (moved / "shelf-b.json").write_text(json.dumps(edited))
+    result = bench_scenes(moved, out, "--methods", "vfh")
+    assert result.stdout.startswith("1 new episodes"), result.output
+    assert read_records(out / "episodes.jsonl")[-1]["scene"] == "shelf-b"
+
+
+@pytest.mark.parametrize(("setup", "extra", "message"), [
+    ("bad-json", (), "bad.json: malformed JSON"),
+    ("bad-scene", (), "bad.json: "),
+    ("empty", (), "no *.json scene files"),
+    ("missing", (), "not a directory"),
+    ("ok", ("--n", "4"), "--n and --scenes exclude each other"),
+])
+def test_a_bad_scenes_folder_is_a_one_line_error_before_anything_runs(
+        scene_dir: Path, tmp_path: Path, setup: str, extra: tuple[str, ...],
+        message: str) -> None:
+    folder = scene_dir
+    if setup == "bad-json":
+        (folder / "bad.json").write_text('{"target": "o1", "objects": [')
+    elif setup == "bad-scene":
+        (folder / "bad.json").write_text('{"target": "o1", "objects": []}')
+    elif setup == "empty":
+        folder = tmp_path / "empty"
+        folder.mkdir()
+    elif setup == "missing":
+        folder = tmp_path / "missing"
+    out = tmp_path / "out"
+    result = bench_scenes(folder, out, *extra)
+    assert result.exit_code == 2
+    assert result.stderr.startswith("tamp: ") and result.stderr.count("\n") == 1, result.output
+    assert message in result.stderr and not result.stdout
+    assert not (out / "episodes.jsonl").exists(), "nothing ran"
+
+
+def test_a_scene_file_job_carries_its_object_count(scene_dir: Path) -> None:
+    from tamp.bench.runner import SceneFile
+
+    scene_file = SceneFile.load(scene_dir / "shelf-a.json")
+    job = Job.from_file(scene_file, 3, "vfh", "planar")
+    assert (job.n, job.scene_name) == (4, "shelf-a")
+    assert job.key == f"shelf-a#{scene_file.digest}-s3|vfh|planar"
+    with pytest.raises(ValueError, match="object count"):
+        Job(5, 3, "vfh", "planar", scene_file=scene_file)
