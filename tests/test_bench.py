@@ -234,3 +234,48 @@ def test_a_scene_file_job_carries_its_object_count(scene_dir: Path) -> None:
     assert job.key == f"shelf-a#{scene_file.digest}-s3|vfh|planar"
     with pytest.raises(ValueError, match="object count"):
         Job(5, 3, "vfh", "planar", scene_file=scene_file)
+
+
+def test_an_episode_process_of_its_own_hands_back_the_local_record() -> None:
+    from tamp.bench import process
+
+    planar = Job(6, 3, "gaussian", "planar")
+    assert without_timing([process.run_in_subprocess(planar)]) == without_timing(
+        [run_job(planar)])
+    job = Job(6, 3, "gaussian", "kinematic")
+    original = process.CHILD_ARGS
+    try:  # a process that dies is an exception for run_batch to record, not a hang
+        process.CHILD_ARGS = ("-c", "import os, signal; os.kill(os.getpid(), 9)")
+        with pytest.raises(process.EpisodeProcessDied, match="signal 9"):
+            process.run_in_subprocess(job)
+        process.CHILD_ARGS = ("-c", "import sys; sys.exit('out of memory')")
+        with pytest.raises(process.EpisodeProcessDied, match="exit code 1 .*: out of memory"):
+            process.run_in_subprocess(job)
+    finally:
+        process.CHILD_ARGS = original
+
+
+#: An episode process that dies on seed 1 and runs every other job in planar mode (fast).
+_DIES_ON_SEED_1 = (
+    "import os, pickle, sys\n"
+    "from dataclasses import replace\n"
+    "from tamp.bench.runner import run_job\n"
+    "job = pickle.load(sys.stdin.buffer)\n"
+    "if job.seed == 1:\n"
+    "    os.kill(os.getpid(), 9)\n"
+    "pickle.dump(run_job(replace(job, mode='planar')), sys.stdout.buffer)\n")
+
+
+def test_an_episode_process_that_dies_fails_its_own_episode_only(tmp_path: Path,
+                                                                  monkeypatch) -> None:
+    from tamp.bench import process
+
+    monkeypatch.setattr(process, "CHILD_ARGS", ("-c", _DIES_ON_SEED_1))
+    out = tmp_path / "episodes.jsonl"
+    episodes = [Job(6, seed, "vfh", "kinematic") for seed in range(4)]
+    records = {r["seed"]: r for r in run_batch(episodes, out, workers=2, progress=False)}
+    assert sorted(records) == [0, 1, 2, 3]
+    assert records[1]["success"] is False
+    assert "EpisodeProcessDied" in records[1]["failure_reason"]
+    assert all("EpisodeProcessDied" not in (records[s]["failure_reason"] or "")
+               for s in (0, 2, 3))

@@ -25,8 +25,6 @@ from distributed import LocalCluster
 from tamp.bench.cluster import (
     ClusterError,
     DaskBackend,
-    EpisodeProcessDied,
-    run_in_subprocess,
     run_on_worker,
 )
 from tamp.bench.runner import TIMING_FIELDS, Job, read_records, run_batch, run_job
@@ -150,25 +148,6 @@ def test_a_lost_scheduler_ends_the_batch_without_blaming_the_episodes(
             next(records)
     assert "has no workers yet" in caplog.text
     assert out.read_text() == "", "a lost scheduler is no failed episode"
-
-
-def test_an_episode_process_of_its_own_hands_back_the_local_record() -> None:
-    job = Job(6, 3, "gaussian", "kinematic")
-    planar = Job(6, 3, "gaussian", "planar")
-    assert without_timing([run_in_subprocess(planar)]) == without_timing([run_job(planar)])
-    # A kinematic job whose process dies is an exception for run_batch to record, not a hang.
-    import tamp.bench.cluster as cluster_module
-
-    original = cluster_module.CHILD_ARGS
-    try:
-        cluster_module.CHILD_ARGS = ("-c", "import os, signal; os.kill(os.getpid(), 9)")
-        with pytest.raises(EpisodeProcessDied, match="signal 9"):
-            run_on_worker(job)
-        cluster_module.CHILD_ARGS = ("-c", "import sys; sys.exit('out of memory')")
-        with pytest.raises(EpisodeProcessDied, match="exit code 1 .*: out of memory"):
-            run_on_worker(job)
-    finally:
-        cluster_module.CHILD_ARGS = original
 
 
 def _free_port() -> int:

@@ -9,16 +9,14 @@ How a job runs on a worker (:func:`run_on_worker`):
 
 - ``planar``: in the worker process itself; a plan takes milliseconds, a process would cost
   far more than the job.
-- ``kinematic`` / ``physics``: in a fresh Python process of its own (:func:`run_in_subprocess`),
-  as the local pool gives every episode its own process: OMPL seeds once per process, so this
-  is what makes a seed the same run on a cluster as locally. It is a plain ``subprocess``
-  because Dask workers are daemonic processes by default, and ``multiprocessing`` (hence
-  ``ProcessPoolExecutor``) refuses to start children from those.
+- ``kinematic`` / ``physics``: in a fresh Python process of its own
+  (:func:`tamp.bench.process.run_in_subprocess`), exactly as on the local pool.
 
 What becomes of failures:
 
 - the job raises: :func:`~tamp.bench.runner.run_job` records it, as locally;
-- the episode's process dies: :class:`EpisodeProcessDied`, recorded as a failed episode;
+- the episode's process dies: :class:`~tamp.bench.process.EpisodeProcessDied`, recorded as
+  a failed episode;
 - the worker dies: the scheduler retries the task elsewhere up to
   ``distributed.scheduler.allowed-failures`` times (3 by default), then ``KilledWorker``,
   recorded as a failed episode;
@@ -34,15 +32,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
-import pickle
-import subprocess
-import sys
 import warnings
 from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import CancelledError
 from typing import Any
 
+from tamp.bench.process import run_in_subprocess
 from tamp.bench.runner import Backend, Job, Outcome, run_job, versions
 
 log = logging.getLogger(__name__)
@@ -52,17 +47,10 @@ CONNECT_TIMEOUT_S = 5.0
 #: Loggers ``distributed`` configures (or talks through), muted unless verbose.
 _DASK_LOGGERS = ("distributed", "distributed.client", "distributed.gc", "tornado",
                  "tornado.application", "bokeh", "asyncio")
-#: The command of an episode's own process, after the worker's Python. ``-P``: the worker's
-#: working folder must not shadow the installed ``tamp`` the worker itself runs.
-CHILD_ARGS: tuple[str, ...] = ("-P", "-m", "tamp.bench.cluster")
 
 
 class ClusterError(RuntimeError):
     """The cluster cannot be used (unreachable, or lost mid-batch). One line, fit for a user."""
-
-
-class EpisodeProcessDied(RuntimeError):
-    """An episode's own process ended without handing back a record (killed or crashed)."""
 
 
 def run_on_worker(job: Job) -> dict[str, Any]:
@@ -70,43 +58,6 @@ def run_on_worker(job: Job) -> dict[str, Any]:
     if job.mode == "planar":
         return run_job(job, quiet=False)
     return run_in_subprocess(job)
-
-
-def run_in_subprocess(job: Job) -> dict[str, Any]:
-    """Run ``job`` in a fresh Python process and return its record.
-
-    Raises
-    ------
-    EpisodeProcessDied
-        The process ended without a complete record; the message has its exit status and
-        the last line it wrote on stderr.
-    """
-    proc = subprocess.run([sys.executable, *CHILD_ARGS], input=pickle.dumps(job),
-                          capture_output=True, check=False)
-    if proc.stdout:
-        # A record written in full stands even if the process crashed afterwards (native
-        # libraries sometimes do at exit).
-        with contextlib.suppress(Exception):
-            record = pickle.loads(proc.stdout)
-            if isinstance(record, dict):
-                return record
-    code = proc.returncode
-    status = f"signal {-code}" if code < 0 else f"exit code {code}"
-    lines = proc.stderr.decode(errors="replace").strip().splitlines()
-    raise EpisodeProcessDied(f"episode process ended with {status} and no record"
-                             + (f": {lines[-1][:200]}" if lines else ""))
-
-
-def _child_main() -> int:
-    """Body of an episode's process: a pickled Job on stdin, its pickled record on stdout."""
-    job = pickle.load(sys.stdin.buffer)
-    result = os.fdopen(os.dup(1), "wb")
-    # Whatever the episode prints (native code included) goes to stderr, never into the record.
-    os.dup2(2, 1)
-    record = run_job(job)
-    pickle.dump(record, result)
-    result.close()
-    return 0
 
 
 def _first_line(exc: BaseException) -> str:
@@ -228,6 +179,3 @@ class DaskBackend(Backend):
                 with contextlib.suppress(Exception):
                     self._client.cancel(list(pending))
 
-
-if __name__ == "__main__":
-    raise SystemExit(_child_main())

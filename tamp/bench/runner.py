@@ -39,7 +39,7 @@ import json
 import logging
 import time
 from collections.abc import Generator, Iterable, Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -287,22 +287,34 @@ class Backend:
 
 @dataclass(frozen=True)
 class LocalBackend(Backend):
-    """This machine: a pool of ``workers`` processes (or this process for serial planar)."""
+    """This machine: ``workers`` jobs at a time.
+
+    Episodes (``kinematic``, ``physics``) each run in a fresh process of their own
+    (:mod:`tamp.bench.process`), waited on by a thread; one that dies fails its own job only.
+    Planar jobs run in a pool of ``workers`` processes, or in this process when ``workers``
+    is 1.
+    """
 
     workers: int = 2
 
     def run(self, jobs: Sequence[Job]) -> Generator[Outcome, None, None]:
-        if self.workers <= 1 and all(j.mode == "planar" for j in jobs):
-            for job in jobs:
+        from tamp.bench.process import run_in_subprocess
+
+        planar = [j for j in jobs if j.mode == "planar"]
+        episodes = [j for j in jobs if j.mode != "planar"]
+        if self.workers <= 1:
+            for job in planar:
                 yield job, run_job(job)
-            return
-        # Episodes need one process each (OMPL seeds once per process); planar jobs too, so
-        # that a crash of one never takes the others with it.
-        per_child = 1 if any(j.mode != "planar" for j in jobs) else None
-        with ProcessPoolExecutor(max_workers=self.workers, max_tasks_per_child=per_child) as pool:
-            futures = {pool.submit(run_job, j): j for j in jobs}
-            for future in as_completed(futures):
-                yield futures[future], _outcome(future)
+        elif planar:
+            with ProcessPoolExecutor(max_workers=self.workers) as pool:
+                futures = {pool.submit(run_job, j): j for j in planar}
+                for future in as_completed(futures):
+                    yield futures[future], _outcome(future)
+        if episodes:
+            with ThreadPoolExecutor(max_workers=self.workers) as threads:
+                futures = {threads.submit(run_in_subprocess, j): j for j in episodes}
+                for future in as_completed(futures):
+                    yield futures[future], _outcome(future)
 
 
 def _outcome(future: Future) -> dict[str, Any] | BaseException:
