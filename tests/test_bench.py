@@ -279,3 +279,24 @@ def test_an_episode_process_that_dies_fails_its_own_episode_only(tmp_path: Path,
     assert "EpisodeProcessDied" in records[1]["failure_reason"]
     assert all("EpisodeProcessDied" not in (records[s]["failure_reason"] or "")
                for s in (0, 2, 3))
+
+
+def test_the_paired_improvement_compares_only_instances_both_methods_solved() -> None:
+    from tamp.bench.report import markdown
+
+    def record(scene: str, method: str, success: bool, relocations: int) -> dict:
+        return {"key": f"{scene}|{method}|kinematic", "scene": scene, "n": 6, "seed": 0,
+                "method": method, "mode": "kinematic", "success": success,
+                "relocations": relocations, "execution_time_s": 10.0 * relocations,
+                "planning_time_s": 1.0}
+
+    records = [record("a", "vfh", True, 1), record("a", "baseline", True, 2),
+               # vfh alone solves a hard instance with many relocations: the table's means
+               # penalise it for that, the paired figure does not see it.
+               record("b", "vfh", True, 9), record("b", "baseline", False, 0)]
+    improvement = markdown(records).split("## vfh's improvement")[1]
+    line = next(row for row in improvement.splitlines() if row.startswith("| baseline |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1] == "-150 %"  # means: vfh 5.0 against baseline 2.0
+    assert cells[3] == "50 % (1)"  # paired on instance a: 1 against 2
+    assert cells[4] == "50 % (1)"

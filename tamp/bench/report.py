@@ -61,6 +61,7 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[
 
 
 def _improvement(summary, mode: str, metric: str, other: str) -> str:
+    """1 - vfh/other of the per-N means, averaged over N (how the paper states it)."""
     ns = sorted(n for (m, meth, n) in summary if m == mode and meth == "vfh"
                 and (mode, other, n) in summary and summary[(mode, "vfh", n)][metric]
                 and summary[(mode, other, n)][metric])
@@ -69,6 +70,31 @@ def _improvement(summary, mode: str, metric: str, other: str) -> str:
     ours = statistics.fmean(summary[(mode, "vfh", n)][metric][0] for n in ns)
     theirs = statistics.fmean(summary[(mode, other, n)][metric][0] for n in ns)
     return f"{100.0 * (1.0 - ours / theirs):.0f} %" if theirs else "-"
+
+
+#: Record field of each summary metric.
+_FIELDS = {"relocations": "relocations", "time": "execution_time_s"}
+
+
+def _paired_improvement(records: list[dict[str, Any]], mode: str, metric: str,
+                        other: str) -> str:
+    """1 - sum(vfh)/sum(other) over the instances both methods solved, and how many.
+
+    The means of the table are over each method's own successes, which are different
+    instances when success rates differ; this compares like with like.
+    """
+    field = _FIELDS[metric]
+    solved: dict[str, dict[str, float]] = {"vfh": {}, other: {}}
+    for r in records:
+        if r["mode"] == mode and r["method"] in solved and r["success"] \
+                and r.get(field) is not None:
+            solved[r["method"]][r["key"].split("|", 1)[0]] = float(r[field])
+    both = sorted(set(solved["vfh"]) & set(solved[other]))
+    theirs = sum(solved[other][k] for k in both)
+    if not both or not theirs:
+        return "-"
+    ours = sum(solved["vfh"][k] for k in both)
+    return f"{100.0 * (1.0 - ours / theirs):.0f} % ({len(both)})"
 
 
 def markdown(records: list[dict[str, Any]]) -> str:
@@ -104,10 +130,15 @@ def markdown(records: list[dict[str, Any]]) -> str:
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
         lines += ["", f"## vfh's improvement, mode {mode} (paper: relocations 35 % / 26 %, "
                   "time 31 % / 19 %)", "",
-                  "| over | fewer relocations | less execution time |", "|---|---|---|"]
+                  "From the means above, averaged over N (as the paper states it), and paired: "
+                  "summed over the instances both methods solved (their count in brackets).",
+                  "", "| over | fewer relocations | less execution time | fewer relocations, "
+                  "paired | less execution time, paired |", "|---|---|---|---|---|"]
         for other in ("baseline", "gaussian"):
             lines.append(f"| {other} | {_improvement(summary, mode, 'relocations', other)} | "
-                         f"{_improvement(summary, mode, 'time', other)} |")
+                         f"{_improvement(summary, mode, 'time', other)} | "
+                         f"{_paired_improvement(records, mode, 'relocations', other)} | "
+                         f"{_paired_improvement(records, mode, 'time', other)} |")
         lines.append("")
     return "\n".join(lines)
 
