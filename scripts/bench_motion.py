@@ -9,8 +9,9 @@
    object's query is made once the blockers of its best direction are gone), with the arm's
    OMPL settings (``tamp.executor.motions.ARM_MOTION``): success
    rate, median and max plan time (whole adapter call: straight-segment check, search,
-   simplification, fine re-check), and the time-parameterised path duration (toppra, JACO
-   velocity and acceleration limits).
+   simplification, fine re-check), the time-parameterised path duration (toppra, JACO
+   velocity and acceleration limits), and the median number of validity checks per query
+   (all queries, and the deep ones).
 
 OMPL seeds once per process (``seed_ompl``), so one run is one reproducible sequence.
 Run: ``python scripts/bench_motion.py`` (a few minutes on 2 cores).
@@ -120,17 +121,19 @@ def main() -> None:
     lower, upper = robot.lower_limits_array, robot.upper_limits_array
     print(f"goals: {len(front)} front and {len(deep)} deep objects with a verified pre-grasp\n")
     print("| planner | success | median ms (front) | median ms (deep) | max ms "
-          "| median path s | checks (median) |")
-    print("|---|---|---|---|---|---|---|")
+          "| median path s | checks (median) | checks (median, deep) |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in args.planners:
         options = replace(ARM_MOTION, planner=name, time_limit_s=args.time_limit)
         times = {"front": [], "deep": []}
-        durations, checks, ok = [], [], 0
+        durations, checks, deep_checks, ok = [], [], [], 0
         for kind, _, checker, q_goal in queries:
             result = plan_motion(robot.home_array, q_goal, checker.is_valid, lower, upper,
                                  options)
             times[kind].append(result.plan_time_s * 1e3)
             checks.append(result.n_checks)
+            if kind == "deep":
+                deep_checks.append(result.n_checks)
             if result.success:
                 ok += 1
                 durations.append(time_parameterize(
@@ -140,7 +143,7 @@ def main() -> None:
         print(f"| {name} | {ok / len(queries):.0%} | {statistics.median(times['front']):.1f} "
               f"| {statistics.median(times['deep']):.1f} | {max(every):.0f} | "
               f"{statistics.median(durations) if durations else float('nan'):.2f} | "
-              f"{statistics.median(checks):.0f} |")
+              f"{statistics.median(checks):.0f} | {statistics.median(deep_checks):.0f} |")
     for _, world, checker, _ in targets:
         checker.close()
         world.close()

@@ -211,3 +211,82 @@ def test_both_backends_agree_with_true_distances_on_random_configurations():
     assert problems == [], problems[:10]
     for name, count in validity_disagreements.items():
         assert count <= 0.01 * AGREEMENT_SAMPLES, (name, count)
+
+
+# -- the pybullet backend's rigid, merged copy of the robot ----------------------------------------
+
+
+def _unmerged(world: World, **kwargs):
+    """A pybullet checker whose robot copy keeps every link (fixed fingers only)."""
+    from tamp.sim import pybullet_backend
+
+    original = pybullet_backend._plan_copy
+
+    def unmerged_plan(world, setup, path):
+        links = world.link_index.values()
+        return pybullet_backend._Copy(False, {k: k for k in links}, {k: np.eye(4) for k in links},
+                                      frozenset(setup.self_pairs))
+
+    saved = dict(pybullet_backend._COPY_CACHE)
+    pybullet_backend._COPY_CACHE.clear()
+    pybullet_backend._plan_copy = unmerged_plan
+    try:
+        return make_collision_fn(world, **kwargs)
+    finally:
+        pybullet_backend._plan_copy = original
+        pybullet_backend._COPY_CACHE.clear()
+        pybullet_backend._COPY_CACHE.update(saved)
+
+
+@pytest.mark.parametrize("state", ["open", "preshape", "closed"])
+def test_the_jaco_copy_is_one_link_per_part_and_its_link_poses_are_the_worlds(world, state):
+    rng = np.random.default_rng(5)
+    lower, upper = world.robot.lower_limits_array, world.robot.upper_limits_array
+    with world.preserved():
+        world.set_fingers(state)
+        with make_collision_fn(world) as checker:
+            plan = checker._copy_plan
+            assert plan.merged and len(set(plan.link_of.values())) == 7  # base, 5 links, hand
+            assert all(name.startswith("link_5~finger_") for name in plan.proven)
+            for q in rng.uniform(lower, upper, size=(5, 6)):
+                world.set_arm(q)
+                for link in world.link_index:
+                    np.testing.assert_allclose(checker.link_pose(q, link), world.link_pose(link),
+                                               atol=2e-6)
+
+
+def test_the_merged_copy_checks_exactly_what_the_unmerged_copy_checks():
+    scene = generate(GeneratorOptions(n=20), 3)
+    with World.build(scene) as w:
+        w.set_fingers("preshape")
+        held = HeldObject("o4", np.diag([1.0, 1.0, 1.0, 1.0]))
+        merged = make_collision_fn(w, ignore=(("hand", "o2"),))
+        unmerged = _unmerged(w, ignore=(("hand", "o2"),))
+        assert merged._copy_plan.merged and not unmerged._copy_plan.merged
+        rng = np.random.default_rng(2)
+        lower, upper = w.robot.lower_limits_array, w.robot.upper_limits_array
+        samples = rng.uniform(lower, upper, size=(1500, 6))
+        for i, q in enumerate(samples):
+            hold = held if i % 3 == 0 else None
+            assert merged.colliding(q, held=hold) == unmerged.colliding(q, held=hold), q
+            assert merged.is_valid(q, held=hold) == unmerged.is_valid(q, held=hold)
+        merged.close()
+        unmerged.close()
+
+
+def test_rigid_urdf_fixes_revolute_and_prismatic_joints_where_they_were():
+    from tamp.robots import get_robot
+    from tamp.sim.pybullet_backend import rigid_urdf
+
+    panda = get_robot("panda")
+    with pytest.raises(ValueError, match="not_a_joint"):
+        rigid_urdf(panda.urdf_path, 0.0, {"not_a_joint": 0.0})
+    panda_scene = replace(LONE, robot=replace(LONE.robot, model="panda"))
+    with World.build(panda_scene) as w, w.preserved():
+        w.set_fingers("open")  # prismatic fingers at 4 cm
+        with make_collision_fn(w) as checker:
+            q = w.robot.home_array
+            w.set_arm(q)
+            for link in w.link_index:
+                np.testing.assert_allclose(checker.link_pose(q, link), w.link_pose(link),
+                                           atol=2e-6)

@@ -14,6 +14,7 @@ fine step, so with that margin the true geometry is never touched.
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import textwrap
@@ -24,6 +25,7 @@ import pytest
 from tamp.motion.ompl_adapter import (
     DEFAULT_PLANNER,
     DIRECT,
+    FOCUS_MARGIN,
     REASONS,
     MotionOptions,
     MotionResult,
@@ -99,9 +101,9 @@ def assert_solved(result: MotionResult, start, goal, is_valid_true) -> None:
 # --- registry and options -------------------------------------------------------------------
 
 
-def test_registry_offers_the_required_planners_and_defaults_to_rrtconnect():
+def test_registry_offers_the_required_planners_and_defaults_to_rrt():
     assert set(REQUIRED_PLANNERS) <= set(available_planners())
-    assert DEFAULT_PLANNER == "rrtconnect" == MotionOptions().planner
+    assert DEFAULT_PLANNER == "rrt" == MotionOptions().planner
     assert list(available_planners()) == sorted(available_planners())
 
 
@@ -125,6 +127,8 @@ def test_unknown_planner_name_raises_value_error_listing_the_names():
         {"range": 0.0},
         {"max_waypoint_step": -1.0},
         {"seed": 0},
+        {"goal_bias": 1.5},
+        {"goal_bias": -0.1},
     ],
 )
 def test_options_reject_invalid_values(bad):
@@ -242,6 +246,88 @@ def test_a_closed_wall_never_yields_a_path_even_with_the_fine_retry():
     assert result.reason in ("invalid_path", "timeout")
 
 
+def test_the_search_resolution_is_a_euclidean_step_in_radians():
+    # A closed wall 0.021 thick: no edge checked every 0.02 rad (Euclidean) can step over it,
+    # so the search finds nothing -- it never returns a path for the re-check to reject.
+    # (Taken as OMPL's fraction of the extent, 0.02 would be a 0.028 step here.)
+    def is_valid(q: np.ndarray) -> bool:
+        return not 0.4895 <= q[0] <= 0.5105
+
+    options = MotionOptions(retry_fine=False, time_limit_s=0.3)
+    for _ in range(3):
+        assert plan_motion(START2, GOAL2, is_valid, LO2, HI2, options).reason == "timeout"
+
+
+def corridor_2d(margin: float = 0.0):
+    """The 2-D wall, and the block x in [0.6, 1], y in [0.5, 1] with a corridor y in
+    [0.77, 0.83] through it: the goal CORRIDOR_GOAL at its end is the constrained end."""
+
+    def is_valid(q: np.ndarray) -> bool:
+        x, y = q
+        in_block = x >= 0.6 - margin and y >= 0.5 - margin
+        in_corridor = x >= 0.6 - margin and 0.77 + margin <= y <= 0.83 - margin
+        return wall_2d(margin)(q) and (not in_block or in_corridor)
+
+    return is_valid
+
+
+CORRIDOR_GOAL = np.array([0.9, 0.8])
+
+
+def test_the_search_grows_from_the_more_constrained_end_and_the_path_still_starts_at_start():
+    result = plan_motion(START2, CORRIDOR_GOAL, corridor_2d(MARGIN), LO2, HI2)
+    assert_solved(result, START2, CORRIDOR_GOAL, corridor_2d())
+    assert "grown from the goal" in result.detail
+    backwards = plan_motion(CORRIDOR_GOAL, START2, corridor_2d(MARGIN), LO2, HI2)
+    assert_solved(backwards, CORRIDOR_GOAL, START2, corridor_2d())
+    assert "grown from the goal" not in backwards.detail
+
+
+def test_a_path_outside_the_focus_box_is_still_found_in_the_full_bounds():
+    # start and goal 1 apart, but the only gap in the wall is 4.5 away: outside the box the
+    # search tries first (start and goal widened by FOCUS_MARGIN)
+    lo, hi = np.array([-6.0, -6.0]), np.array([6.0, 6.0])
+    start, goal = np.array([-0.5, 0.0]), np.array([0.5, 0.0])
+    assert FOCUS_MARGIN < 4.5
+
+    def is_valid(q: np.ndarray) -> bool:
+        return not (-0.05 <= q[0] <= 0.05) or 4.5 + MARGIN <= q[1] <= 5.5 - MARGIN
+
+    result = plan_motion(start, goal, is_valid, lo, hi, MotionOptions(time_limit_s=4.0))
+    assert result.success, result
+    assert "(focused)" in result.detail
+    assert max(q[1] for q in result.path) > 4.5
+
+
+def test_the_fine_recheck_skips_only_configurations_the_search_checked():
+    from tamp.motion.ompl_adapter import _bisection_order, _edge_key, _Recheck, _segment_valid
+
+    for n in (1, 2, 3, 7, 8, 100):
+        assert sorted(_bisection_order(n).tolist()) == list(range(1, n))
+    q_a, q_b = np.array([0.1, 0.2, 0.3]), np.array([0.4, -0.35, 0.9])
+    coarse, factor = 0.04, 8
+    n = math.ceil(float(np.linalg.norm(q_b - q_a)) / coarse)
+    searched = [q_b] + [q_a + k / n * (q_b - q_a) for k in _bisection_order(n)]
+    for edges in ({_edge_key(q_a, q_b)}, {_edge_key(q_b, q_a)}, set()):
+        rechecked = []
+
+        def record(q, rechecked=rechecked):
+            rechecked.append(q.copy())
+            return True
+
+        recheck = _Recheck(step=coarse / factor, coarse=coarse, per_edge=factor,
+                           valid_edges=edges)
+        assert _segment_valid(q_a, q_b, record, recheck)
+        known = [q_a] + (searched if edges else [q_b])
+        points = np.array(known + rechecked)
+        t = np.sort((points - q_a) @ (q_b - q_a) / float(np.sum((q_b - q_a) ** 2)))
+        assert t[0] == pytest.approx(0.0) and t[-1] == pytest.approx(1.0)
+        spacing = np.diff(t) * float(np.linalg.norm(q_b - q_a))
+        assert np.max(spacing) <= coarse / factor + 1e-12
+        if edges:  # nothing checked twice: (n - 1) interior points and q_b were searched
+            assert len(rechecked) + len(searched) == factor * n
+
+
 # --- failures are values --------------------------------------------------------------------
 
 
@@ -343,7 +429,8 @@ def run_python(code: str) -> subprocess.CompletedProcess:
 
 def test_same_seed_gives_the_same_paths_in_fresh_processes():
     code = """
-        results = [plan(seed=1234), plan(seed=1234), plan("bitstar", seed=1234)]
+        results = [plan(seed=1234), plan(seed=1234), plan("bitstar", seed=1234),
+                   plan("rrt", seed=1234), plan("rrt", seed=1234, goal=(0.9, 0.95))]
         assert all(r.success and r.planner != "direct" for r in results)
         print(repr([np.round(np.array(r.path), 12).tolist() for r in results]))
     """

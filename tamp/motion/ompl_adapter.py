@@ -8,28 +8,45 @@ Pipeline of :func:`plan_motion`
 -------------------------------
 1. Check the inputs (dimensions, finiteness, bounds); problems are reported as ``bad_input``.
 2. Check the start and the goal (``start_invalid`` / ``goal_invalid``).
-3. Check the straight start-goal segment at the *fine* resolution. If it is free, it is the
-   answer (``planner == "direct"``) and no OMPL object is created. Besides being the fastest
-   plan, this sidesteps a defect measured in the 2.0.1 wheel: AORRTC reports ``Invalid goal``
-   and returns a zero-length path when the straight segment is valid.
-4. Run the chosen OMPL planner. OMPL's discrete motion validator checks each edge at
-   ``resolution``.
-5. Simplify with OMPL's ``PathSimplifier`` (vertex reduction, partial shortcuts, collapsing
-   close vertices; a fixed amount of work, not a time budget, so a seeded run is repeatable).
-6. Re-check every vertex and every segment of the simplified path at the fine resolution
-   ``resolution / fine_factor`` with the caller's ``is_valid``, in a Python loop of our own. If
-   it fails, fall back to the unsimplified path and re-check that. If both fail (a segment
-   clipped an obstacle corner between two coarse checks), search once more with OMPL checking
-   at the fine resolution (``retry_fine``); if that fails too, the result is ``invalid_path``.
+3. Check the straight start-goal segment at the *fine* resolution (every ``fine_factor``-th
+   point first, in bisection order). If it is free, it is the answer (``planner ==
+   "direct"``) and no OMPL object is created. Besides being the fastest plan, this sidesteps a
+   defect measured in the 2.0.1 wheel: AORRTC reports ``Invalid goal`` and returns a
+   zero-length path when the straight segment is valid.
+4. Choose the end the search grows from: the more constrained one, i.e. the end with fewer
+   valid configurations among its ``2 dof`` axis neighbours at :data:`PROBE_RADIUS` (``4 dof``
+   checks; ties keep the start). A unidirectional tree (``rrt``, the default) rooted at a
+   pre-grasp deep in the shelf spends its checks getting out of the corridor, and its goal
+   bias then pulls it through free space to the start; rooted at the start it floods the free
+   space first. Paths are symmetric, so the path found is simply reversed.
+5. Run the chosen OMPL planner, first in the box spanned by start and goal widened by
+   :data:`FOCUS_MARGIN` on every joint (clipped to the bounds) with half the budgets, then,
+   if that fails, in the full bounds with the other half. Joints that turn two full
+   revolutions (the JACO's 1, 4, 5, 6) make the full space 16 times larger than needed; the
+   box only biases where the search looks first, and the second stage keeps every solution
+   reachable. Each edge is checked at ``resolution`` by this module's motion validator
+   (OMPL's discrete semantics, in numpy; it records the edges it found valid).
+6. Simplify with OMPL's ``PathSimplifier``: vertex reduction, the rope shortcut, vertex
+   reduction (a fixed amount of work, not a time budget, so a seeded run is repeatable).
+7. Re-check every vertex and every segment of the simplified path at the fine resolution
+   ``resolution / fine_factor`` with the caller's ``is_valid``, in a Python loop of our own
+   (the configurations of a segment that the search already checked are not checked twice).
+   If it fails, fall back to the unsimplified path and re-check that. If both fail (a segment
+   clipped an obstacle corner between two coarse checks), search once more with the motion
+   checks at the fine resolution (``retry_fine``); if that fails too, the result is
+   ``invalid_path``.
 
 Resolution
 ----------
 ``resolution`` (default 0.02 rad) bounds the *Euclidean* joint-space distance between
-consecutive checked configurations, and therefore every single joint's step. The final path is
-verified at ``resolution / fine_factor`` (default 0.005 rad). At the JACO's reach (about 0.9 m
-from the shoulder to the fingertips) a step of 0.005 rad moves a point of the hand by about
-4.5 mm if one joint moves, and by at most 0.9 m x sqrt(6) x 0.005 rad ~ 11 mm if all six do;
-what happens between two checked configurations is not verified.
+consecutive checked configurations, and therefore every single joint's step: an edge of length
+``d`` is checked at its end and at ``ceil(d / resolution) - 1`` evenly spaced interior points
+(OMPL's ``setStateValidityCheckingResolution`` takes a fraction of the space's maximum extent;
+this module converts). The final path is verified at ``resolution / fine_factor`` (default
+0.005 rad). At the JACO's reach (about 0.9 m from the shoulder to the fingertips) a step of
+0.005 rad moves a point of the hand by about 4.5 mm if one joint moves, and by at most 0.9 m x
+sqrt(6) x 0.005 rad ~ 11 mm if all six do; what happens between two checked configurations is
+not verified.
 
 Why the caller needs a collision margin
 ---------------------------------------
@@ -64,6 +81,8 @@ OMPL callback stops the planner (``prm``/``prmstar``: at their time budget, see
 
 from __future__ import annotations
 
+import collections
+import functools
 import logging
 import math
 import time
@@ -97,7 +116,7 @@ REASONS: tuple[str, ...] = (
     "bad_input",
 )
 
-DEFAULT_PLANNER = "rrtconnect"
+DEFAULT_PLANNER = "rrt"
 DIRECT = "direct"
 """Value of :attr:`MotionResult.planner` when the straight segment was the answer."""
 
@@ -130,8 +149,12 @@ _ENDPOINT_TOL = 1e-9
 # PRM's solve polls the termination condition from a worker thread while the calling thread
 # holds the GIL, so a Python termination callback deadlocks it (measured with the 2.0.1 wheel).
 _PTC_POLLED_OFF_THREAD = frozenset({"prm", "prmstar"})
-# Rounds of vertex reduction / shortcutting / collapsing; each round is a fixed amount of work.
-_SIMPLIFY_ROUNDS = 3
+#: How far (rad) the first search box reaches beyond start and goal on every joint.
+FOCUS_MARGIN = math.pi / 2
+#: Share of the time and check budgets given to the search in that box.
+_FOCUS_SHARE = 0.5
+#: Distance (rad) of the axis neighbours that measure how constrained an end is.
+PROBE_RADIUS = 0.25
 
 
 def available_planners() -> tuple[str, ...]:
@@ -162,21 +185,26 @@ class MotionOptions:
     Attributes
     ----------
     planner : str
-        Registry name (:func:`available_planners`); default ``"rrtconnect"``.
+        Registry name (:func:`available_planners`); default ``"rrt"`` (grown from the more
+        constrained end, see the module docstring): on the shelf benchmark
+        (``scripts/bench_motion.py``) it needs about half the checks of ``rrtconnect`` on
+        deep queries and has the shorter tail.
     time_limit_s : float
-        Wall-clock budget of the planner's search (s). The checks before it (straight segment)
+        Wall-clock budget of the planner's search (s), shared by its two stages (half in the
+        box around start and goal, the rest in the full bounds if needed; see the module
+        docstring). The checks before it (straight segment, choice of the end to grow from)
         and after it (fine re-check) are extra and bounded by the path length.
     max_checks : int | None
-        Optional budget of validity checks for the search; a deterministic alternative to the
-        time budget (the search stops at whichever comes first). Ignored by ``prm`` and
-        ``prmstar``, which poll their termination condition from a worker thread that cannot
-        call back into Python.
+        Optional budget of validity checks for the search, shared like the time; a
+        deterministic alternative to the time budget (the search stops at whichever comes
+        first). Ignored by ``prm`` and ``prmstar``, which poll their termination condition
+        from a worker thread that cannot call back into Python.
     first_solution : bool
         Stop at the first exact solution, also for asymptotically optimal planners
         (BITstar, RRT*, PRM*, AORRTC, ...). ``False`` lets those refine until the time budget.
     resolution : float
         Motion-check step (rad): largest Euclidean joint-space distance between consecutive
-        checked configurations during the search. Default 0.02 rad.
+        checked configurations of an edge during the search. Default 0.02 rad.
     fine_factor : int
         The returned path is re-checked at ``resolution / fine_factor`` (default 4, i.e.
         0.005 rad).
@@ -190,6 +218,11 @@ class MotionOptions:
     range : float | None
         Planner extension range (rad) for planners that have one; ``None`` keeps OMPL's default
         (a fraction of the space's extent).
+    goal_bias : float | None
+        Probability of extending towards the goal, for planners that have one (``rrt``,
+        ``kpiece``, ``rrtstar``, ``informedrrtstar``, ``sorrtstar``). Default 0.2: on the
+        shelf benchmark ``rrt`` needed 3,700 checks per deep query (median) with OMPL's
+        default 0.05 and 2,900-3,000 with 0.1-0.3. ``None`` keeps OMPL's default.
     max_waypoint_step : float | None
         If set, the returned path is interpolated so that consecutive waypoints are at most this
         far apart (rad, Euclidean). ``None`` returns the vertices only.
@@ -206,6 +239,7 @@ class MotionOptions:
     simplify: bool = True
     retry_fine: bool = True
     range: float | None = None
+    goal_bias: float | None = 0.2
     max_waypoint_step: float | None = None
     seed: int | None = None
 
@@ -221,6 +255,9 @@ class MotionOptions:
             raise ValueError(f"fine_factor must be an int >= 1, got {self.fine_factor!r}")
         if self.range is not None and not (math.isfinite(self.range) and self.range > 0):
             raise ValueError(f"range must be finite and > 0 or None, got {self.range}")
+        bias = self.goal_bias
+        if bias is not None and not (math.isfinite(bias) and 0.0 <= bias <= 1.0):
+            raise ValueError(f"goal_bias must be in [0, 1] or None, got {bias}")
         step = self.max_waypoint_step
         if step is not None and not (math.isfinite(step) and step > 0):
             raise ValueError(f"max_waypoint_step must be finite and > 0 or None, got {step}")
@@ -357,31 +394,141 @@ class _CountingChecker:
         return check
 
 
-def _segment_valid(
-    q_a: np.ndarray, q_b: np.ndarray, step: float, check: ValidityFn, coarse_every: int
-) -> bool:
-    """Check the interior of segment a-b at spacing <= ``step`` (endpoints are not checked).
+@functools.lru_cache(maxsize=256)
+def _bisection_order(n: int) -> np.ndarray:
+    """Interior indices 1..n-1 of an n-interval segment, midpoints first (OMPL's order).
 
-    Every ``coarse_every``-th point is checked first: a collision usually spans several fine
-    steps, so the coarse pass rejects invalid segments early.
+    OMPL's discrete motion validator checks the middle of the segment, then the middles of the
+    two halves, and so on: a collision anywhere is found after a few checks.
     """
-    delta = q_b - q_a
-    n = math.ceil(float(np.linalg.norm(delta)) / step)
-    if n <= 1:
+    order, queue = [], collections.deque([(1, n - 1)])
+    while queue:
+        lo, hi = queue.popleft()
+        if lo > hi:
+            continue
+        mid = (lo + hi) // 2
+        order.append(mid)
+        queue.append((lo, mid - 1))
+        queue.append((mid + 1, hi))
+    out = np.array(order, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+def _edge_key(q_a: np.ndarray, q_b: np.ndarray) -> bytes:
+    return q_a.tobytes() + q_b.tobytes()
+
+
+class _MotionValidator(ob.MotionValidator):
+    """OMPL's discrete motion check, in numpy, remembering every segment it found valid.
+
+    Same semantics as OMPL's ``DiscreteMotionValidator``: ``s1`` is assumed valid, ``s2`` is
+    checked first, then the ``ceil(d / resolution) - 1`` interior points in bisection order.
+    The states are read once per motion instead of once per checked configuration, and the
+    segments found valid are recorded (oriented, exact endpoints) so that the fine re-check
+    can skip the configurations already checked (:func:`_segment_valid`).
+
+    Holds no OMPL object: the C++ base keeps a raw pointer to ``si`` (no reference cycle).
+    """
+
+    def __init__(
+        self,
+        si: ob.SpaceInformation,
+        dim: int,
+        checker: _CountingChecker,
+        resolution: float,
+        valid_edges: set[bytes],
+    ) -> None:
+        super().__init__(si)
+        self._indices = range(dim)
+        self._checker = checker
+        self._resolution = resolution
+        self._valid_edges = valid_edges
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
+        checker = self._checker
+        if checker.error is not None:
+            return False
+        indices = self._indices
+        q_a = np.array([s1[i] for i in indices])
+        q_b = np.array([s2[i] for i in indices])
+        del s1, s2  # a captured traceback must not keep OMPL states alive
+        try:
+            if not checker(q_b):
+                return False
+            delta = q_b - q_a
+            n = math.ceil(float(np.linalg.norm(delta)) / self._resolution)
+            if n > 1 and not all(
+                checker(q) for q in q_a + np.outer(_bisection_order(n) / n, delta)
+            ):
+                return False
+        except BaseException as exc:  # re-raised by plan_motion after cleanup
+            checker.error = exc
+            return False
+        self._valid_edges.add(_edge_key(q_a, q_b))
         return True
-    k = np.arange(1, n)
-    order = np.concatenate([k[k % coarse_every == 0], k[k % coarse_every != 0]])
-    points = q_a + np.outer(order / n, delta)
-    return all(check(q) for q in points)
 
 
-def _path_valid(path: np.ndarray, step: float, check: ValidityFn, coarse_every: int) -> bool:
-    """Check interior vertices and every segment of ``path`` (K x dof) at ``step``."""
+@dataclass(frozen=True)
+class _Recheck:
+    """How the final path is re-checked.
+
+    Attributes
+    ----------
+    step : float
+        Largest spacing of the re-check (rad).
+    coarse : float
+        Resolution (rad) at which the search's motion validator checked ``valid_edges``.
+    per_edge : int
+        ``coarse / step``: re-check intervals per interval of a recorded segment.
+    valid_edges : set of bytes
+        Segments the search's motion validator found valid (:func:`_edge_key`).
+    """
+
+    step: float
+    coarse: float
+    per_edge: int
+    valid_edges: frozenset[bytes] | set[bytes] = frozenset()
+
+
+def _segment_valid(q_a: np.ndarray, q_b: np.ndarray, check: ValidityFn, recheck: _Recheck
+                   ) -> bool:
+    """Check the interior of segment a-b at spacing <= ``recheck.step`` (not the endpoints).
+
+    A segment the search's motion validator found valid (from ``q_a`` to ``q_b`` or back, with
+    ``n`` intervals at ``recheck.coarse``) is split into ``n * per_edge`` intervals, so every
+    ``per_edge``-th point is one the search already checked; only the others are checked,
+    the middles between two checked points first. Any other segment gets ``ceil(d / step)``
+    intervals, and every ``per_edge``-th point is checked first, in bisection order (a
+    collision usually spans several fine steps, so an invalid segment fails early).
+    """
+    sub = recheck.per_edge
+    edges = recheck.valid_edges
+    if _edge_key(q_b, q_a) in edges:
+        q_a, q_b = q_b, q_a  # the orientation the validator checked: the very same points
+    delta = q_b - q_a
+    distance = float(np.linalg.norm(delta))
+    if _edge_key(q_a, q_b) in edges:
+        n = sub * math.ceil(distance / recheck.coarse)
+        k = np.arange(1, n)
+        k = k[k % sub != 0]
+        order = k[np.argsort(np.abs(k % sub - sub / 2), kind="stable")]
+    else:
+        n = math.ceil(distance / recheck.step)
+        k = np.arange(1, n)
+        first = sub * _bisection_order((n - 1) // sub + 1).astype(int)
+        order = np.concatenate([first, k[k % sub != 0]]) if sub > 1 else k
+    if order.size == 0:
+        return True
+    return all(check(q) for q in q_a + np.outer(order / n, delta))
+
+
+def _path_valid(path: np.ndarray, check: ValidityFn, recheck: _Recheck) -> bool:
+    """Check interior vertices and every segment of ``path`` (K x dof) at ``recheck.step``."""
     if not all(check(q) for q in path[1:-1]):
         return False
     return all(
-        _segment_valid(path[i], path[i + 1], step, check, coarse_every)
-        for i in range(len(path) - 1)
+        _segment_valid(path[i], path[i + 1], check, recheck) for i in range(len(path) - 1)
     )
 
 
@@ -447,10 +594,25 @@ class _Search:
     simplified: np.ndarray | None
     detail: str
     budget_spent: bool
+    valid_edges: set[bytes]
 
 
 def _path_array(path: og.PathGeometric, dim: int) -> np.ndarray:
     return np.array([[state[i] for i in range(dim)] for state in path.getStates()])
+
+
+def _simplify(simplifier: og.PathSimplifier, path: og.PathGeometric, checker: _CountingChecker
+              ) -> None:
+    """Vertex reduction, rope shortcut, vertex reduction: a fixed amount of work.
+
+    Measured on the shelf benchmark against three rounds of vertex reduction, partial
+    shortcuts and vertex collapsing: paths 9 % shorter for about the same number of checks.
+    """
+    simplifier.reduceVertices(path)
+    if checker.error is None:
+        simplifier.ropeShortcutPath(path)
+    if checker.error is None:
+        simplifier.reduceVertices(path)
 
 
 def _run_ompl(
@@ -461,10 +623,13 @@ def _run_ompl(
     checker: _CountingChecker,
     options: MotionOptions,
     resolution: float,
+    time_limit_s: float,
+    max_checks: int | None,
 ) -> _Search:
-    """Solve and simplify with OMPL, motion checks at ``resolution`` (rad).
+    """Solve and simplify with OMPL in ``[lower, upper]``, motion checks at ``resolution``.
 
-    Every OMPL object is local and dies on return.
+    Every OMPL object is local and dies on return (the motion validator holds no OMPL object,
+    so no reference cycle keeps one alive).
     """
     global _rng_started
     _rng_started = True
@@ -477,7 +642,10 @@ def _run_ompl(
     space.setBounds(bounds)
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(checker.ompl_callback(dim))
+    # OMPL's resolution is a fraction of the space's extent; ours is in rad (Euclidean).
     si.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
+    valid_edges: set[bytes] = set()
+    si.setMotionValidator(_MotionValidator(si, dim, checker, resolution, valid_edges))
     si.setup()
 
     start, goal = space.allocState(), space.allocState()
@@ -500,18 +668,19 @@ def _run_ompl(
             planner.setRange(options.range)
         else:
             logger.debug("planner %s has no range; ignoring range", options.planner)
+    if options.goal_bias is not None and hasattr(planner, "setGoalBias"):
+        planner.setGoalBias(options.goal_bias)
     planner.setProblemDefinition(pdef)
     planner.setup()
 
     checks_before = checker.n
-    max_checks = options.max_checks
 
     def out_of_checks() -> bool:
         if checker.error is not None:
             return True
         return max_checks is not None and checker.n - checks_before >= max_checks
 
-    ptc = ob.timedPlannerTerminationCondition(options.time_limit_s)
+    ptc = ob.timedPlannerTerminationCondition(time_limit_s)
     if options.planner not in _PTC_POLLED_OFF_THREAD:
         ptc = ob.plannerOrTerminationCondition(ptc, ob.PlannerTerminationCondition(out_of_checks))
     if options.first_solution:
@@ -520,26 +689,45 @@ def _run_ompl(
     status = planner.solve(ptc)
     solve_s = time.perf_counter() - t_solve
     detail = f"OMPL status: {status.asString()}"
-    budget_spent = solve_s >= options.time_limit_s or out_of_checks()
+    budget_spent = solve_s >= time_limit_s or out_of_checks()
     raw = simplified = None
     if checker.error is None and pdef.hasExactSolution():
         path = pdef.getSolutionPath()
         raw = _path_array(path, dim)
         if options.simplify and len(raw) > 2:
             simplifier = og.PathSimplifier(si)
-            for _ in range(_SIMPLIFY_ROUNDS):
-                changed = simplifier.reduceVertices(path)
-                changed = simplifier.partialShortcutPath(path) or changed
-                changed = simplifier.collapseCloseVertices(path) or changed
-                if not changed or checker.error is not None:
-                    break
+            _simplify(simplifier, path, checker)
             simplified = _path_array(path, dim)
             del simplifier
         del path
     # A captured callback exception keeps this frame alive (as the callback frame's f_back);
     # drop every OMPL object now so none outlives the query.
     del status, ptc, planner, objective, pdef, start, goal, si, bounds, space
-    return _Search(raw, simplified, detail, budget_spent)
+    return _Search(raw, simplified, detail, budget_spent, valid_edges)
+
+
+def _free_neighbours(q: np.ndarray, lo: np.ndarray, hi: np.ndarray, check: ValidityFn) -> int:
+    """How many of the ``2 dof`` configurations ``q +- r e_i`` (clipped to the bounds) are valid.
+
+    A cheap, deterministic measure of how hard it is to grow a tree from ``q``.
+    """
+    count = 0
+    for i in range(q.shape[0]):
+        for sign in (-1.0, 1.0):
+            neighbour = q.copy()
+            neighbour[i] = min(max(q[i] + sign * PROBE_RADIUS, lo[i]), hi[i])
+            count += bool(check(neighbour))
+    return count
+
+
+def _focus_box(start: np.ndarray, goal: np.ndarray, lo: np.ndarray, hi: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box around start and goal searched first, or None if it is the whole space."""
+    f_lo = np.maximum(lo, np.minimum(start, goal) - FOCUS_MARGIN)
+    f_hi = np.minimum(hi, np.maximum(start, goal) + FOCUS_MARGIN)
+    if np.all(f_lo <= lo) and np.all(f_hi >= hi):
+        return None
+    return f_lo, f_hi
 
 
 def _endpoints_match(path: np.ndarray, q_start: np.ndarray, q_goal: np.ndarray) -> bool:
@@ -609,8 +797,9 @@ def plan_motion(
     if not checker(goal):
         return result("goal_invalid", detail="is_valid(q_goal) is False")
 
-    fine, every = options.fine_resolution, options.fine_factor
-    if _segment_valid(start, goal, fine, checker, every):
+    fine = options.fine_resolution
+    straight = _Recheck(step=fine, coarse=options.resolution, per_edge=options.fine_factor)
+    if _segment_valid(start, goal, checker, straight):
         return result("ok", np.stack([start, goal]), planner=DIRECT, detail="straight segment")
 
     details = []
@@ -619,26 +808,48 @@ def plan_motion(
     resolutions = [options.resolution]
     if options.retry_fine and options.fine_factor > 1:
         resolutions.append(fine)
+    # The search grows from the more constrained end (see _free_neighbours); the path is
+    # reversed back at the end.
+    reverse = (_free_neighbours(goal, lo, hi, checker)
+               < _free_neighbours(start, lo, hi, checker))
+    q_from, q_to = (goal, start) if reverse else (start, goal)
+    if reverse:
+        details.append("grown from the goal")
+    focus = _focus_box(start, goal, lo, hi)
+    stages = [(lo, hi, 1.0, "")]
+    if focus is not None:
+        stages = [(*focus, _FOCUS_SHARE, " (focused)"), (lo, hi, 1.0 - _FOCUS_SHARE, "")]
     for attempt, resolution in enumerate(resolutions):
-        search = _run_ompl(start, goal, lo, hi, checker, options, resolution)
-        if checker.error is not None:
-            error, checker.error = checker.error, None
-            raise error
-        details.append(f"search at {resolution:g} rad: {search.detail}")
+        for stage, (s_lo, s_hi, share, label) in enumerate(stages):
+            budget = (None if options.max_checks is None
+                      else max(1, round(options.max_checks * share)))
+            search = _run_ompl(q_from, q_to, s_lo, s_hi, checker, options, resolution,
+                               options.time_limit_s * share, budget)
+            if checker.error is not None:
+                error, checker.error = checker.error, None
+                raise error
+            details.append(f"search at {resolution:g} rad{label}: {search.detail}")
+            if search.raw is not None or stage == len(stages) - 1:
+                break
         if search.raw is None:
             if attempt == 0:
                 reason = "timeout" if search.budget_spent else "no_solution"
                 return result(reason, detail="; ".join(details))
             break
-        for label, path in (("simplified", search.simplified), ("unsimplified", search.raw)):
+        recheck = _Recheck(step=fine, coarse=resolution,
+                           per_edge=options.fine_factor if resolution != fine else 1,
+                           valid_edges=search.valid_edges)
+        for name, path in (("simplified", search.simplified), ("unsimplified", search.raw)):
             if path is None:
                 continue
+            if reverse:
+                path = path[::-1]
             if not _endpoints_match(path, start, goal):
-                logger.debug("%s path of %s misses start or goal", label, options.planner)
+                logger.debug("%s path of %s misses start or goal", name, options.planner)
                 continue
-            if _path_valid(path, fine, checker, every):
-                return result("ok", path, detail=f"{'; '.join(details)}; {label} path")
-            logger.debug("%s path of %s failed the fine re-check", label, options.planner)
+            if _path_valid(path, checker, recheck):
+                return result("ok", path, detail=f"{'; '.join(details)}; {name} path")
+            logger.debug("%s path of %s failed the fine re-check", name, options.planner)
     return result(
         "invalid_path",
         detail=f"{'; '.join(details)}; no path passed the re-check at {fine:g} rad",
