@@ -142,14 +142,15 @@ def show(scene_path: Path, method: str, output: Path) -> None:
     click.echo(f"wrote {output}")
 
 
-def _episode_options(method: str, planner: str, seed: int, kinematic: bool,
+def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
                      time_limit: float) -> Any:
     from dataclasses import replace
 
     from tamp.executor.episode import EpisodeOptions
     from tamp.executor.motions import ARM_MOTION, MotionSettings
 
-    motion = replace(ARM_MOTION, planner=planner, time_limit_s=time_limit)
+    motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner,
+                     time_limit_s=time_limit)
     return EpisodeOptions(method=method, seed=seed, physics=not kinematic,
                           motion=MotionSettings(motion=motion))
 
@@ -175,14 +176,15 @@ def _episode_summary(result: Any) -> str:
     return "\n".join(lines)
 
 
-_PLANNER_HELP = "OMPL planner (rrtconnect, bitstar, aorrtc, prm, ...)."
+_PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); default: the "
+                 "motion layer's, rrt (fastest on scripts/bench_motion.py).")
 
 
 @main.command()
 @click.argument("path", metavar="SCENE_OR_SCENARIO",
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
-@click.option("--planner", default="rrtconnect", show_default=True, help=_PLANNER_HELP)
+@click.option("--planner", default=None, help=_PLANNER_HELP)
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics.")
 @click.option("--time-limit", type=click.FloatRange(min=0.01), default=2.0, show_default=True,
@@ -193,8 +195,9 @@ _PLANNER_HELP = "OMPL planner (rrtconnect, bitstar, aorrtc, prm, ...)."
 @click.option("--json", "as_json", is_flag=True, help="Print the episode result as JSON.")
 @click.pass_context
 @user_errors
-def run(ctx: click.Context, path: Path, method: str, planner: str, seed: int, kinematic: bool,
-        time_limit: float, gui: bool, record: Path | None, as_json: bool) -> None:
+def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: int,
+        kinematic: bool, time_limit: float, gui: bool, record: Path | None,
+        as_json: bool) -> None:
     """Run one relocate-and-retrieve episode in the simulator."""
     from tamp.executor.episode import run_episode
     from tamp.scenario import Scenario
@@ -235,7 +238,7 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
     click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
     recorder = GifRecorder(out_dir / "episode.gif")
-    result = run_episode(scene, _episode_options(method, "rrtconnect", 0, kinematic, 2.0),
+    result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0),
                          on_frame=recorder, gui=gui, label=str(DEFAULT_SCENE))
     click.echo(_episode_summary(result))
     recorder.save()

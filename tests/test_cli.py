@@ -111,8 +111,9 @@ def test_an_episode_prints_no_simulator_or_planner_noise_unless_verbose() -> Non
     single = str(SCENES_DIR / "single.json")
     quiet = run("run", single, "--kinematic")
     assert quiet.returncode == 0, quiet.stderr
-    noise = ("pybullet build time", "RRTConnect", "leaked", "Info:")
+    noise = ("pybullet build time", "RRT", "leaked", "Info:", "processing base_link",
+             "merge ")
     assert not any(word in quiet.stdout + quiet.stderr for word in noise)
     loud = run("--verbose", "run", single, "--kinematic")
     assert "pybullet build time" in loud.stdout + loud.stderr
-    assert "RRTConnect" in loud.stdout + loud.stderr
+    assert "Info:    RRT: " in loud.stdout + loud.stderr  # OMPL's log, with the default planner
