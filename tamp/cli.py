@@ -273,9 +273,39 @@ def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
             for m in methods]
 
 
-@main.command()
+class _ListOptions(click.Command):
+    """A command whose list options take several values after one flag.
+
+    ``--n 4 6 8`` means ``--n 4 --n 6 --n 8`` (the repeated form works too): the values run up
+    to the next argument that starts with ``-``.
+    """
+
+    list_options: tuple[str, ...] = ("--n", "--methods")
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        expanded: list[str] = []
+        flag: str | None = None
+        for arg in args:
+            if arg in self.list_options:
+                flag, taken = arg, 0
+                continue
+            if flag is not None and not arg.startswith("-"):
+                expanded += [flag, arg]
+                taken += 1
+                continue
+            if flag is not None and taken == 0:
+                expanded.append(flag)  # a flag without values: let click say so
+            flag = None
+            expanded.append(arg)
+        if flag is not None and taken == 0:
+            expanded.append(flag)
+        return super().parse_args(ctx, expanded)
+
+
+@main.command(cls=_ListOptions)
 @click.option("--n", "n_values", type=click.IntRange(2), multiple=True,
-              default=(4, 6, 8, 10), show_default=True, help="Object counts (repeat the flag).")
+              default=(4, 6, 8, 10), show_default=True,
+              help="Object counts: --n 4 6 8 (or the flag repeated).")
 @click.option("--scenes", "scenes_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Run on every *.json scene in this folder (sorted) instead of generated "
                    "instances; the seeds then only seed the episodes (default: seed 0).")
@@ -283,7 +313,8 @@ def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
               help="Seeds 0..K-1 per N or scene file (default 10; 1 with --scenes).")
 @click.option("--seed-range", help="Seeds A..B-1 per N or scene file, as A:B.")
 @click.option("--methods", "methods", type=click.Choice(list(METHODS)), multiple=True,
-              default=("vfh", "baseline", "gaussian", "optimal"), show_default=True)
+              default=("vfh", "baseline", "gaussian", "optimal"), show_default=True,
+              help="Methods: --methods vfh baseline (or the flag repeated).")
 @click.option("--mode", type=click.Choice(["planar", "kinematic", "physics"]),
               default="planar", show_default=True)
 @click.option("--workers", type=click.IntRange(1), default=2, show_default=True,

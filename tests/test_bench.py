@@ -96,6 +96,23 @@ def test_bench_command_runs_the_very_same_instances_for_every_method(tmp_path: P
     assert "optimal" in summary
 
 
+def test_list_options_take_several_values_after_one_flag_or_the_flag_repeated(
+        tmp_path: Path) -> None:
+    def keys(*args: str) -> list[str]:
+        out = tmp_path / "-".join(args).replace("-", "")
+        result = CliRunner().invoke(main, ["bench", *args, "--seeds", "1", "--out", str(out),
+                                           "--workers", "1"])
+        assert result.exit_code == 0, result.output
+        return sorted(r["key"] for r in read_records(out / "episodes.jsonl"))
+
+    spaced = keys("--n", "4", "6", "--methods", "vfh", "baseline")
+    assert spaced == keys("--n", "4", "--n", "6", "--methods", "vfh", "--methods", "baseline")
+    assert spaced == sorted(f"gen-n{n}-s0|{m}|planar" for n in (4, 6) for m in ("vfh",
+                                                                                "baseline"))
+    missing = CliRunner().invoke(main, ["bench", "--out", str(tmp_path), "--n"])
+    assert missing.exit_code == 2 and "requires an argument" in missing.output
+
+
 def test_a_bad_seed_range_is_a_one_line_error(tmp_path: Path) -> None:
     result = CliRunner().invoke(main, ["bench", "--seed-range", "5:2", "--out",
                                        str(tmp_path)])
