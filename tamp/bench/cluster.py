@@ -75,10 +75,6 @@ def _import_distributed(verbose: bool) -> Any:
     return distributed
 
 
-def _worker_versions() -> dict[str, str]:
-    return versions()
-
-
 class DaskBackend(Backend):
     """Run jobs on the Dask scheduler at ``address``; use it as ``with backend: ...``.
 
@@ -129,7 +125,7 @@ class DaskBackend(Backend):
         # Workers without tamp would turn every job into a failed record that a rerun then
         # skips; the workers present now are asked up front instead.
         try:
-            found = self._client.run(_worker_versions)
+            found = self._client.run(versions)
         except Exception as exc:  # noqa: BLE001 - the workers cannot run tamp at all
             raise ClusterError(f"the workers of {self.address} cannot run tamp jobs "
                                f"({_first_line(exc)}); install vfh-tamp on every worker"

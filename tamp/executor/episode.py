@@ -446,7 +446,7 @@ class _Episode:
     def _plan_rest(self, scene, obj, held, q_start, checkers, settings, is_target, attempt):
         if is_target:
             return plan_delivery(self.world, held, q_start, checkers, settings)
-        failures: list[MotionFailure] = []
+        last: MotionFailure | None = None
         for site in self._put_down_sites(scene, obj.id):
             result = plan_put_down(self.world, obj, held, site, q_start, checkers, settings,
                                    self.rng)
@@ -458,8 +458,8 @@ class _Episode:
                         f"({site.x:.3f}, {site.y:.3f})")))
                 return result
             _log.debug("put-down of %s at %s failed: %s", obj.id, site, result.detail)
-            failures.append(result)
-        detail = f" (last: {failures[-1].detail})" if failures else ""
+            last = result
+        detail = f" (last: {last.detail})" if last is not None else ""
         return MotionFailure("placement", f"no staging slot or free spot inside the shelf "
                                           f"takes {obj.id}{detail}")
 

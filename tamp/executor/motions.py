@@ -219,6 +219,11 @@ def _timed(world: World, path: np.ndarray | tuple[np.ndarray, ...]) -> Trajector
 FALLBACK_SPEED_SCALE = 0.25
 
 
+def _planner_failure(stage: str, what: str, result: MotionResult) -> MotionFailure:
+    """The failure of an OMPL stage, carrying the adapter's reason."""
+    return MotionFailure(stage, f"{what}: {result.reason}", motion_reason=result.reason)
+
+
 def _line(world: World, start: np.ndarray, end: np.ndarray, q_start: np.ndarray,
           checker: CollisionChecker, held: HeldObject | None, settings: MotionSettings,
           rng: np.random.Generator, *, detour: bool = True
@@ -363,8 +368,7 @@ def plan_pick(world: World, obj: SceneObject, phi: float, scene: Scene, q_start:
                                   settings, inject_failure=inject_planner_failure)
         transit = query.result
         if not transit.success:
-            return MotionFailure("transit", f"transit to {obj.id}: {transit.reason}",
-                                 motion_reason=transit.reason)
+            return _planner_failure("transit", f"transit to {obj.id}", transit)
     segments = (
         Segment("move", "transit", _timed(world, transit.path)),
         Segment("move", "approach", approach[0]),
@@ -386,8 +390,7 @@ def plan_delivery(world: World, held: HeldObject, q_start: np.ndarray, checkers:
                                   held, settings)
     result = query.result
     if not result.success:
-        return MotionFailure("transfer", f"delivery to home: {result.reason}",
-                             motion_reason=result.reason)
+        return _planner_failure("transfer", "delivery to home", result)
     return PickMotions((Segment("move", "transfer", _timed(world, result.path)),),
                        np.asarray(result.path[-1]), result.planner, time.perf_counter() - t0,
                        (query.retried_after,) if query.retried_after else ())
@@ -474,8 +477,7 @@ def plan_put_down(world: World, obj: SceneObject, held: HeldObject, site: PutDow
                                            settings)
         transfer = transfer_query.result
         if not transfer.success:
-            return MotionFailure("transfer", f"transfer of {obj.id}: {transfer.reason}",
-                                 motion_reason=transfer.reason)
+            return _planner_failure("transfer", f"transfer of {obj.id}", transfer)
         # After the release the object stands at the site: check the withdrawal against it.
         world.set_object_pose(obj.id, world.standing_pose(obj.id, site.x, site.y, floor_z))
         with make_collision_fn(world, margin=settings.margin,
@@ -491,8 +493,7 @@ def plan_put_down(world: World, obj: SceneObject, held: HeldObject, site: PutDow
                                            None, settings)
         home = home_query.result
         if not home.success:
-            return MotionFailure("return", f"return home: {home.reason}",
-                                 motion_reason=home.reason)
+            return _planner_failure("return", "return home", home)
     segments = (
         Segment("move", "transfer", _timed(world, transfer.path)),
         *((Segment("move", "carry", carry[0]),) if carry is not None else ()),
