@@ -7,9 +7,11 @@ centimetres beside it is hit (``tamp.executor.hand``). This script searches, bre
 over removal sets, for *any* order of picks in which every pick has a direction of the
 executor's search cone (70 deg around the direction to the robot base, and leaving between the
 side walls unless ``--no-walls``) where the hand's planar footprint meets no remaining object,
-ending with the target. Instances with no such order cannot succeed with side grasps whatever
-the task layer chooses (the footprint is what the executor searches with; its 3D checks
-decide, and rarely find more).
+ending with the target (``tamp.executor.clearing``, the executor's own recovery search). The
+grasp may stop up to 3 cm short of the object's axis to clear a neighbour behind it;
+``--max-backoff 0`` shows the full-depth grasp alone. Instances with no such order cannot
+succeed with side grasps whatever the task layer chooses (the footprint is what the executor
+searches with; its 3D checks decide, and rarely find more).
 
 Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; about a minute).
 """
@@ -17,51 +19,10 @@ Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; ab
 from __future__ import annotations
 
 import argparse
-import math
-from collections import deque
 
-from tamp.executor.hand import HandFootprint, hand_hits, leaves_between_walls
+from tamp.executor.clearing import hand_clearing
+from tamp.executor.hand import HandFootprint
 from tamp.generator import GeneratorOptions, generate
-from tamp.scene import Scene
-
-
-def pickable(scene: Scene, object_id: str, half_deg: int, walls: bool,
-             footprint: HandFootprint) -> bool:
-    """True if some direction of the cone lets the hand reach ``object_id`` clear of others."""
-    obj = scene.object(object_id)
-    base_x, base_y = scene.robot.base
-    phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
-    for k in range(-half_deg, half_deg + 1):
-        phi = phi0 + math.radians(k)
-        if math.sin(phi) >= 0.0:
-            continue
-        if walls and not leaves_between_walls(scene, object_id, phi):
-            continue
-        if not hand_hits(scene, object_id, phi, footprint):
-            return True
-    return False
-
-
-def fewest_picks(scene: Scene, half_deg: int, walls: bool, footprint: HandFootprint,
-                 max_relocations: int) -> int | None:
-    """Fewest relocations before the target is pickable, or None within ``max_relocations``."""
-    queue: deque[frozenset[str]] = deque([frozenset()])
-    depth = {frozenset(): 0}
-    while queue:
-        removed = queue.popleft()
-        current = scene.without(removed)
-        if pickable(current, scene.target, half_deg, walls, footprint):
-            return depth[removed]
-        if depth[removed] >= max_relocations:
-            continue
-        for obj in current.objects:
-            after = removed | {obj.id}
-            if obj.id == scene.target or after in depth:
-                continue
-            if pickable(current, obj.id, half_deg, walls, footprint):
-                depth[after] = depth[removed] + 1
-                queue.append(after)
-    return None
 
 
 def main() -> None:
@@ -73,12 +34,15 @@ def main() -> None:
                         help="let directions whose straight corridor meets a side wall count")
     parser.add_argument("--half-width", type=float, default=HandFootprint().half_width,
                         help="the fingers' sideways reach incl. margin (m)")
+    parser.add_argument("--max-backoff", type=float, default=HandFootprint().max_backoff,
+                        help="how far the grasp may stop short of the object's axis (m)")
     parser.add_argument("--max-relocations", type=int, default=6)
     parser.add_argument("--min-gap", type=float, default=0.0)
     args = parser.parse_args()
-    footprint = HandFootprint(half_width=args.half_width)
+    footprint = HandFootprint(half_width=args.half_width, max_backoff=args.max_backoff)
     print(f"cone +-{args.half_angle} deg, walls {'off' if args.no_walls else 'on'}, finger "
-          f"half-width {args.half_width:.3f} m, min gap {args.min_gap:.3f} m, seeds 0-"
+          f"half-width {args.half_width:.3f} m, stop-short up to {args.max_backoff:.3f} m, "
+          f"min gap {args.min_gap:.3f} m, seeds 0-"
           f"{args.seeds - 1}\n")
     print("| N | instances | solvable by side grasps | fewest relocations, mean |")
     print("|---|---|---|---|")
@@ -86,8 +50,10 @@ def main() -> None:
         found = []
         for seed in range(args.seeds):
             scene = generate(GeneratorOptions(n=n, min_gap=args.min_gap), seed)
-            found.append(fewest_picks(scene, args.half_angle, not args.no_walls, footprint,
-                                      args.max_relocations))
+            picks = hand_clearing(scene, scene.target, half_angle_deg=args.half_angle,
+                                  walls=not args.no_walls, footprint=footprint,
+                                  max_picks=args.max_relocations + 1)
+            found.append(None if picks is None else len(picks) - 1)
         ok = [k for k in found if k is not None]
         mean = f"{sum(ok) / len(ok):.2f}" if ok else "-"
         print(f"| {n} | {len(found)} | {len(ok)} ({100.0 * len(ok) / len(found):.0f} %) "

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from tamp.executor.clearing import hand_clearing
 from tamp.executor.hand import hand_hits, leaves_between_walls
 from tamp.executor.motions import (
     Checkers,
@@ -294,11 +295,13 @@ class _Episode:
                 return True, attempt, decision
             failure = attempt.failure
             if failure.stage == "approach" and failure.blocking:
-                blocker = self._blocker_decision(scene, failure.blocking, tried)
+                blocker = (self._clearing_decision(scene, decision.object, tried)
+                           or self._blocker_decision(scene, failure.blocking, tried))
                 if blocker is not None:
+                    how = " (footprint search)" if blocker.note == "hand_clearing" else ""
                     carried = [*attempt.recoveries, Recovery(
                         "approach_blocked", f"{failure.detail}; relocating "
-                                            f"{blocker.object} first")]
+                                            f"{blocker.object} first{how}")]
                     queue.insert(0, blocker)
                     continue
             if not queue or decision.object == scene.target and not failure.blocking:
@@ -307,6 +310,27 @@ class _Episode:
                 "other_object", f"{decision.object}: {failure.detail}; trying "
                                 f"{queue[0].object}")]
         return False, attempt, decision
+
+    def _clearing_decision(self, scene: Scene, object_id: str, tried: set[str]
+                           ) -> Decision | None:
+        """The first pick of the fewest that let the hand reach ``object_id`` (footprint search).
+
+        ``None`` when the footprint finds ``object_id`` clear already (the 3D checks saw more
+        than it does), finds no sequence, or its first pick was tried this round.
+        """
+        half = max(scene.robot.approach_half_angle_deg, self.options.search_half_angle_deg)
+        picks = hand_clearing(scene, object_id, half_angle_deg=half)
+        if picks is None or len(picks) < 2 or picks[0].object in tried:
+            return None
+        layout = Layout.from_scene(scene)
+        i = layout.index(picks[0].object)
+        free = free_intervals(layout, i, layout.all_present())
+        theta = float(wrap(picks[0].phi - layout.phi0[i]))
+        return Decision(object=picks[0].object, approach_deg=math.degrees(picks[0].phi) % 360.0,
+                        theta_deg=math.degrees(theta),
+                        free_deg=tuple((math.degrees(a), math.degrees(b))
+                                       for a, b in free.tolist()),
+                        note="hand_clearing")
 
     def _blocker_decision(self, scene: Scene, blocking: tuple[str, ...],
                           tried: set[str]) -> Decision | None:

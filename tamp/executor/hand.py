@@ -11,6 +11,13 @@ the object's centre; ``b`` sideways), the hand and the arm behind it occupy the 
 ``a < reach, |b| < half_width``. A neighbour j of radius r_j is hit when its centre is in the
 strip grown by r_j. The strip runs back to the robot: the whole approach and retreat sweep it.
 A neighbour clears the hand when it stands beside the strip, or beyond the fingertips.
+
+Grasp depth: a neighbour just behind the object (beyond its axis) is cleared by a shallower
+grasp. The hand stops short of the object's axis by up to ``max_backoff`` (the side grasp's
+limit, :attr:`tamp.motion.grasps.GraspOptions.max_backoff`: the fingertips then still reach the
+object's axis), which shortens the footprint's reach by as much. :func:`grasp_backoff` gives
+the least stop-short that clears the neighbours behind; :func:`hand_hits` names only the
+neighbours no allowed stop-short clears.
 """
 
 from __future__ import annotations
@@ -19,7 +26,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from tamp.motion.grasps import GraspOptions
 from tamp.scene import Scene
 
 
@@ -33,16 +42,56 @@ class HandFootprint:
         Sideways reach of the fingers (73.4 mm), plus the finger boxes' half thickness and the
         collision margin.
     reach : float
-        Reach of the fingertips beyond the object's axis (35.4 mm), plus the margin.
+        Reach of the fingertips beyond the object's axis (35.4 mm) at a full-depth grasp,
+        plus the margin.
+    max_backoff : float
+        Largest distance the grasp may stop short of the object's axis (the side grasp's).
     """
 
     half_width: float = 0.085
     reach: float = 0.042
+    max_backoff: float = GraspOptions().max_backoff
+
+
+def needed_backoff(scene: Scene, object_id: str, phis: ArrayLike,
+                   footprint: HandFootprint | None = None) -> NDArray[np.float64]:
+    """How far the grasp must stop short of the axis to clear each neighbour (m).
+
+    Parameters
+    ----------
+    scene : Scene
+    object_id : str
+    phis : array_like, shape (D,)
+        World pull-out directions (rad).
+    footprint : HandFootprint, optional
+
+    Returns
+    -------
+    ndarray, shape (N - 1, D)
+        Row k for the k-th other object of ``scene.objects``: the stop-short (m) the
+        fingertips need to pass in front of it, ``-inf`` where it stands beside the strip or
+        beyond the fingertips (nothing needed). Above ``footprint.max_backoff`` it is a hit.
+    """
+    fp = footprint or HandFootprint()
+    obj = scene.object(object_id)
+    others = [o for o in scene.objects if o.id != object_id]
+    phis = np.atleast_1d(np.asarray(phis, dtype=float))
+    if not others:
+        return np.full((0, phis.size), -np.inf)
+    delta = np.array([(o.x - obj.x, o.y - obj.y) for o in others])
+    radius = np.array([o.radius for o in others])[:, None]
+    # along the hand (into the shelf, -u) and sideways of it, for every direction
+    a = -(delta[:, :1] * np.cos(phis) + delta[:, 1:] * np.sin(phis))
+    b = delta[:, :1] * np.sin(phis) - delta[:, 1:] * np.cos(phis)
+    needed = fp.reach + radius - a
+    return np.where((needed > 0.0) & (np.abs(b) < fp.half_width + radius), needed, -np.inf)
 
 
 def hand_hits(scene: Scene, object_id: str, phi: float,
               footprint: HandFootprint | None = None) -> tuple[str, ...]:
-    """Objects inside the hand's footprint when ``object_id`` is grasped to leave along ``phi``.
+    """Objects the hand meets when ``object_id`` is grasped to leave along ``phi``.
+
+    Only neighbours that no allowed stop-short (``footprint.max_backoff``) clears count.
 
     Parameters
     ----------
@@ -59,17 +108,24 @@ def hand_hits(scene: Scene, object_id: str, phi: float,
     """
     fp = footprint or HandFootprint()
     obj = scene.object(object_id)
-    axis = np.array([-math.cos(phi), -math.sin(phi)])  # along the hand, into the shelf
-    side = np.array([-axis[1], axis[0]])
-    hits = []
-    for other in scene.objects:
-        if other.id == object_id:
-            continue
-        delta = np.array([other.x - obj.x, other.y - obj.y])
-        a, b = float(delta @ axis), float(delta @ side)
-        if a < fp.reach + other.radius and abs(b) < fp.half_width + other.radius:
-            hits.append((math.hypot(a, b), other.id))
-    return tuple(i for _, i in sorted(hits))
+    others = [o for o in scene.objects if o.id != object_id]
+    needed = needed_backoff(scene, object_id, [phi], fp)[:, 0]
+    hits = sorted((math.hypot(o.x - obj.x, o.y - obj.y), o.id)
+                  for o, n in zip(others, needed, strict=True) if n > fp.max_backoff)
+    return tuple(i for _, i in hits)
+
+
+def grasp_backoff(scene: Scene, object_id: str, phi: float,
+                  footprint: HandFootprint | None = None) -> float:
+    """Least distance (m) the grasp must stop short of the object's axis to clear neighbours.
+
+    The neighbours behind the object that a stop-short of at most ``footprint.max_backoff``
+    clears are cleared; 0 when none is in the way. The hits that remain are
+    :func:`hand_hits`'s.
+    """
+    fp = footprint or HandFootprint()
+    needed = needed_backoff(scene, object_id, [phi], fp)[:, 0]
+    return float(needed[needed <= fp.max_backoff].max(initial=0.0))
 
 
 def leaves_between_walls(scene: Scene, object_id: str, phi: float) -> bool:

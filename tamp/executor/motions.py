@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from tamp.executor.hand import grasp_backoff
 from tamp.motion.grasps import GraspOptions, GraspPoses, cartesian_waypoints, grasp_poses
 from tamp.motion.grasps import world_from_grasp_frame as side_grasp_frame
 from tamp.motion.ompl_adapter import MotionOptions, MotionResult, plan_motion
@@ -307,15 +308,19 @@ def _closable_grasp(world: World, obj: SceneObject, phi: float, scene: Scene,
                     rng: np.random.Generator):
     """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
 
-    The grasp is solved with the hand preshaped; closing moves the fingertips, which near the
-    back wall can then touch it. Then the grasp is taken a little further from the wall
-    (more backoff), up to :data:`BACK_CLEARANCE_STEPS`.
+    The grasp stops short of the object's axis as far as the fingertips need to pass in front
+    of the neighbours behind it (:func:`~tamp.executor.hand.grasp_backoff`). It is solved with
+    the hand preshaped; closing moves the fingertips, which near the back wall can then touch
+    it. Then the grasp is taken a little further from the wall (more backoff), up to
+    :data:`BACK_CLEARANCE_STEPS`.
     """
     poses, ik = None, None
+    min_backoff = min(grasp_backoff(scene, obj.id, phi), settings.grasp.max_backoff)
     for extra in BACK_CLEARANCE_STEPS:
         grasp = replace(settings.grasp, back_clearance=settings.grasp.back_clearance + extra,
                         max_backoff=settings.grasp.max_backoff + extra)
-        poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp)
+        poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp,
+                            min_backoff=min_backoff)
         ik = solve_grasp_ik(world, poses, obj.id, approach_checker=checkers.free,
                             grasp_checker=checkers.touching, retreat_checker=checkers.holding,
                             rng=rng, seeds=(q_start, world.robot.home_array),
@@ -325,7 +330,7 @@ def _closable_grasp(world: World, obj: SceneObject, phi: float, scene: Scene,
         held = HeldObject(obj.id, poses.grasp_from_object)
         if checkers.lifting.is_valid(ik.grasp.q, held):
             return poses, ik
-        if poses.backoff == 0.0 and extra > 0.0:
+        if poses.backoff == min_backoff and extra > 0.0:
             break  # not a back-wall case: more clearance changes nothing
     return poses, None
 

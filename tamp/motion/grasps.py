@@ -31,7 +31,9 @@ fingertip into the wall, so when a fingertip would come closer than ``back_clear
 back wall the grasp stops short: the grasp frame is moved back along u by just enough (at
 most ``max_backoff``), and the object is held that much nearer the fingertips
 (:attr:`GraspPoses.backoff`; at the largest backoff the fingertips still reach the object's
-axis). Without a scene there is no back wall and no backoff.
+axis). Without a scene there is no back wall. A caller may ask for a backoff of its own
+(``min_backoff``): the executor stops short so the fingertips pass in front of a neighbour
+standing just behind the object (:func:`tamp.executor.hand.grasp_backoff`).
 """
 
 from __future__ import annotations
@@ -150,8 +152,8 @@ def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def grasp_poses(centre_xy: ArrayLike, radius: float, height: float, phi: float,
-                scene: Scene | None = None, options: GraspOptions | None = None
-                ) -> GraspPoses:
+                scene: Scene | None = None, options: GraspOptions | None = None,
+                min_backoff: float = 0.0) -> GraspPoses:
     """Pre-grasp, grasp and retreat poses for pulling an object out along ``phi``.
 
     Parameters
@@ -167,6 +169,10 @@ def grasp_poses(centre_xy: ArrayLike, radius: float, height: float, phi: float,
         scene); without it there is no backoff.
     options : GraspOptions, optional
         Default ``GraspOptions()``.
+    min_backoff : float
+        Stop at least this short of the object's axis (m), e.g. so the fingertips pass in
+        front of a neighbour behind the object (:func:`tamp.executor.hand.grasp_backoff`).
+        The back wall may ask for more; the total never exceeds ``options.max_backoff``.
 
     Returns
     -------
@@ -175,24 +181,27 @@ def grasp_poses(centre_xy: ArrayLike, radius: float, height: float, phi: float,
     Raises
     ------
     ValueError
-        For a direction that does not leave the shelf or a non-positive size.
+        For a direction that does not leave the shelf, a non-positive size, or a
+        ``min_backoff`` outside [0, ``options.max_backoff``].
     """
     options = options if options is not None else GraspOptions()
     x0, y0 = (float(v) for v in np.asarray(centre_xy, dtype=float))
     if not (radius > 0.0 and height > 0.0):
         raise ValueError(f"radius and height must be positive, got {radius}, {height}")
+    if not 0.0 <= min_backoff <= options.max_backoff:
+        raise ValueError(f"min_backoff must be in [0, {options.max_backoff}], got {min_backoff}")
     u = np.array([math.cos(phi), math.sin(phi), 0.0])
     if u[1] >= -1e-9:
         raise ValueError(f"pull-out direction {math.degrees(phi):.1f} deg does not leave the "
                          "shelf (it needs a -y component)")
     z_grasp = min(max(options.height_fraction * height, options.min_height), height)
-    backoff = 0.0
+    backoff = float(min_backoff)
     if scene is not None:
         # the fingertip nearest the back wall: reach along the hand axis (-u), spread sideways
         tip_y = y0 + max(reach * -u[1] + side * abs(u[0]) for reach, side in options.fingertips)
         excess = tip_y - (scene.shelf.depth - options.back_clearance)
         if excess > 0.0:
-            backoff = min(excess / -u[1], options.max_backoff)
+            backoff = max(backoff, min(excess / -u[1], options.max_backoff))
     grasp = world_from_grasp_frame((x0 + backoff * u[0], y0 + backoff * u[1], z_grasp), phi)
     pre = grasp.copy()
     pre[:3, 3] += (radius + options.standoff - backoff) * u

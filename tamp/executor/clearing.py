@@ -1,0 +1,137 @@
+"""Which objects to take out so the real hand can grasp one: a search under the hand's footprint.
+
+The task layer plans with a gripper disc; the preshaped hand is wider (:mod:`tamp.executor.hand`).
+When the 3D checks find the hand blocked at an object, relocating the object in the way is not
+enough if that one is hand-blocked in turn, often by the very object it blocks (two neighbours
+side by side). :func:`hand_clearing` searches breadth-first over removal sets for the fewest
+picks, each with a direction of the search cone where the footprint meets no remaining object
+and the corridor leaves between the side walls, that end with the object itself. Its first pick
+is the one to make now; after it the episode observes and replans as always.
+
+The footprint is conservative and knows no IK: the 3D checks still decide every pick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from tamp.executor.hand import HandFootprint, leaves_between_walls, needed_backoff
+from tamp.scene import Scene
+
+__all__ = ["HandPick", "hand_clearing"]
+
+
+@dataclass(frozen=True)
+class HandPick:
+    """One pick of a clearing sequence.
+
+    Attributes
+    ----------
+    object : str
+    phi : float
+        World pull-out direction (rad) where the footprint is clear, the one nearest the
+        direction to the robot base.
+    """
+
+    object: str
+    phi: float
+
+
+@dataclass(frozen=True)
+class _Table:
+    """Per object: its candidate directions, and which other object hits the hand in each."""
+
+    phis: tuple[np.ndarray, ...]  # (D_i,) rad, nearest the direction to the base first
+    hits: tuple[np.ndarray, ...]  # (N, D_i) bool, row j: object j hits i's hand (row i False)
+
+
+def _table(scene: Scene, half_angle_deg: float, walls: bool, fp: HandFootprint) -> _Table:
+    base_x, base_y = scene.robot.base
+    offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
+    phis, hits = [], []
+    for i, obj in enumerate(scene.objects):
+        phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
+        candidates = np.array([phi for phi in phi0 + offsets if math.sin(phi) < 0.0
+                               and (not walls or leaves_between_walls(scene, obj.id, phi))])
+        row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
+        if candidates.size:
+            hit = needed_backoff(scene, obj.id, candidates, fp) > fp.max_backoff
+            row[np.arange(len(scene.objects)) != i] = hit
+        phis.append(candidates)
+        hits.append(row)
+    return _Table(tuple(phis), tuple(hits))
+
+
+def _clear_direction(table: _Table, i: int, present: np.ndarray) -> float | None:
+    clear = ~table.hits[i][present].any(axis=0)
+    k = int(np.argmax(clear)) if clear.size else 0
+    return float(table.phis[i][k]) if clear.size and clear[k] else None
+
+
+def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
+                  walls: bool = True, footprint: HandFootprint | None = None,
+                  max_picks: int = 6, max_states: int = 20000
+                  ) -> tuple[HandPick, ...] | None:
+    """The fewest picks, under the hand's footprint, after which ``object_id`` can be grasped.
+
+    Parameters
+    ----------
+    scene : Scene
+    object_id : str
+        The object to make graspable (the target or a sub-target).
+    half_angle_deg : float
+        Half-angle of the cone of directions searched around the direction to the robot base
+        (deg, 1 deg grid).
+    walls : bool
+        Keep only directions whose corridor leaves between the side walls.
+    footprint : HandFootprint, optional
+    max_picks : int
+        Longest sequence searched, ``object_id``'s own pick included.
+    max_states : int
+        Removal sets examined before giving up (bounds the time at N = 20).
+
+    Returns
+    -------
+    tuple of HandPick or None
+        The picks in order, ending with ``object_id``'s; ``None`` if no sequence within the
+        limits exists.
+    """
+    fp = footprint or HandFootprint()
+    ids = [o.id for o in scene.objects]
+    target = ids.index(object_id)
+    table = _table(scene, half_angle_deg, walls, fp)
+    start = np.ones(len(ids), dtype=bool)
+    parent: dict[bytes, tuple[bytes, HandPick] | None] = {start.tobytes(): None}
+    queue = deque([(start, 0)])
+    while queue:
+        present, depth = queue.popleft()
+        phi = _clear_direction(table, target, present)
+        if phi is not None:
+            picks = [HandPick(object_id, phi)]
+            key = present.tobytes()
+            while parent[key] is not None:
+                key, pick = parent[key]
+                picks.append(pick)
+            return tuple(reversed(picks))
+        if depth + 1 >= max_picks:
+            continue
+        for j in np.flatnonzero(present):
+            if j == target:
+                continue
+            after = present.copy()
+            after[j] = False
+            key = after.tobytes()
+            if key in parent:
+                continue
+            phi = _clear_direction(table, int(j), present)
+            if phi is None:
+                continue
+            parent[key] = (present.tobytes(), HandPick(ids[j], phi))
+            if len(parent) > max_states:
+                return None
+            queue.append((after, depth + 1))
+    return None

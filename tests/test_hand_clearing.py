@@ -1,0 +1,189 @@
+"""Specifications of the hand's planar footprint, the shallow grasp and the clearing search."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tamp.executor.clearing import hand_clearing
+from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.hand import (
+    HandFootprint,
+    grasp_backoff,
+    hand_hits,
+    leaves_between_walls,
+    needed_backoff,
+)
+from tamp.generator import GeneratorOptions, generate
+from tamp.motion.grasps import GraspOptions, grasp_poses
+from tamp.scene import Scene, SceneObject
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = Scene.load(ROOT / "scenes" / "default.json")
+STRAIGHT_OUT = -math.pi / 2  # pulled out towards the front, -y
+R = 0.0375
+
+
+def scene_of(*objects: tuple[str, float, float], target: str = "t") -> Scene:
+    return replace(SCENE, objects=tuple(SceneObject(i, x, y, R, 0.12) for i, x, y in objects),
+                   target=target)
+
+
+# -- footprint and grasp depth ---------------------------------------------------------------
+
+
+def test_a_neighbour_just_behind_is_cleared_by_stopping_the_grasp_short() -> None:
+    # touching, straight behind the target along the hand axis (+y when pulled out along -y)
+    scene = scene_of(("t", 0.30, 0.25), ("n", 0.30, 0.25 + 2 * R + 0.001))
+    fp = HandFootprint()
+    assert hand_hits(scene, "t", STRAIGHT_OUT) == ()
+    backoff = grasp_backoff(scene, "t", STRAIGHT_OUT)
+    assert backoff == pytest.approx(fp.reach + R - (2 * R + 0.001))
+    assert 0.0 < backoff <= fp.max_backoff
+    # the full-depth grasp alone would put the fingertips into it
+    assert hand_hits(scene, "t", STRAIGHT_OUT, replace(fp, max_backoff=0.0)) == ("n",)
+
+
+def test_a_neighbour_beside_the_object_is_hit_whatever_the_grasp_depth() -> None:
+    scene = scene_of(("t", 0.30, 0.25), ("n", 0.30 + 2 * R + 0.001, 0.25))
+    assert hand_hits(scene, "t", STRAIGHT_OUT) == ("n",)
+    # and it asks no stop-short: no depth clears it
+    assert grasp_backoff(scene, "t", STRAIGHT_OUT) == 0.0
+
+
+def test_neighbours_beyond_the_fingertips_or_beside_the_strip_ask_nothing() -> None:
+    fp = HandFootprint()
+    far_behind = 0.25 + fp.reach + R + 0.001
+    wide = 0.30 + fp.half_width + R + 0.001
+    scene = scene_of(("t", 0.30, 0.25), ("back", 0.30, far_behind), ("side", wide, 0.20))
+    needed = needed_backoff(scene, "t", [STRAIGHT_OUT, STRAIGHT_OUT])
+    assert needed.shape == (2, 2)
+    assert np.all(np.isneginf(needed))
+    assert hand_hits(scene, "t", STRAIGHT_OUT) == ()
+    assert grasp_backoff(scene, "t", STRAIGHT_OUT) == 0.0
+
+
+def test_hits_come_nearest_first() -> None:
+    scene = scene_of(("t", 0.30, 0.30), ("far", 0.30, 0.10), ("near", 0.30, 0.20))
+    assert hand_hits(scene, "t", STRAIGHT_OUT) == ("near", "far")
+
+
+def test_a_requested_stop_short_moves_the_grasp_back_but_not_the_pre_grasp() -> None:
+    full = grasp_poses((0.3, 0.25), R, 0.12, STRAIGHT_OUT, SCENE)
+    short = grasp_poses((0.3, 0.25), R, 0.12, STRAIGHT_OUT, SCENE, min_backoff=0.02)
+    assert short.backoff == pytest.approx(0.02)
+    assert short.grasp[1, 3] == pytest.approx(full.grasp[1, 3] - 0.02)  # towards the front
+    np.testing.assert_allclose(short.pre_grasp, full.pre_grasp, atol=1e-12)
+    assert short.grasp_from_object[2, 3] == pytest.approx(0.02)
+
+
+def test_a_stop_short_beyond_the_grasps_limit_is_refused() -> None:
+    limit = GraspOptions().max_backoff
+    with pytest.raises(ValueError, match="min_backoff"):
+        grasp_poses((0.3, 0.25), R, 0.12, STRAIGHT_OUT, SCENE, min_backoff=limit + 0.001)
+    with pytest.raises(ValueError, match="min_backoff"):
+        grasp_poses((0.3, 0.25), R, 0.12, STRAIGHT_OUT, SCENE, min_backoff=-0.001)
+
+
+# -- the clearing search ---------------------------------------------------------------------
+
+
+def _pickable(scene: Scene, object_id: str, phi: float) -> bool:
+    return (math.sin(phi) < 0.0 and leaves_between_walls(scene, object_id, phi)
+            and hand_hits(scene, object_id, phi) == ())
+
+
+def _first_clear(scene: Scene, object_id: str) -> bool:
+    obj = scene.object(object_id)
+    phi0 = math.atan2(scene.robot.base[1] - obj.y, scene.robot.base[0] - obj.x)
+    return any(_pickable(scene, object_id, phi0 + math.radians(k)) for k in range(-70, 71))
+
+
+def test_a_target_the_hand_reaches_needs_no_pick_but_its_own() -> None:
+    scene = scene_of(("t", 0.30, 0.25))
+    picks = hand_clearing(scene, "t")
+    assert picks is not None and [p.object for p in picks] == ["t"]
+    assert _pickable(scene, "t", picks[0].phi)
+
+
+def flanked() -> Scene:
+    """t with a touching neighbour on either side: the hand meets one of them in every direction."""
+    gap = 2 * R + 0.001
+    return scene_of(("t", 0.30, 0.10), ("left", 0.30 - gap, 0.10), ("right", 0.30 + gap, 0.10))
+
+
+def test_a_flanked_object_is_freed_by_pulling_one_neighbour_out_at_a_slant() -> None:
+    scene = flanked()
+    assert hand_clearing(scene, "t", max_picks=1) is None  # not graspable as it stands
+    picks = hand_clearing(scene, "t")
+    assert picks is not None and len(picks) == 2 and picks[-1].object == "t"
+    first = picks[0]
+    assert first.object in ("left", "right")
+    assert _pickable(scene, first.object, first.phi)
+    assert _pickable(scene.without({first.object}), "t", picks[1].phi)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_every_pick_of_a_sequence_is_clear_at_its_turn_and_none_shorter_exists(seed) -> None:
+    scene = generate(GeneratorOptions(n=6), seed)
+    picks = hand_clearing(scene, scene.target)
+    if picks is None:
+        assert not _first_clear(scene, scene.target)
+        return
+    assert picks[-1].object == scene.target
+    removed: set[str] = set()
+    for pick in picks:
+        assert _pickable(scene.without(removed), pick.object, pick.phi)
+        removed.add(pick.object)
+    # brute force: no shorter order of picks makes the target graspable
+    others = [o.id for o in scene.objects if o.id != scene.target]
+    for order in itertools.chain.from_iterable(
+            itertools.permutations(others, k) for k in range(len(picks) - 1)):
+        gone: set[str] = set()
+        ok = True
+        for object_id in order:
+            ok = _first_clear(scene.without(gone), object_id)
+            if not ok:
+                break
+            gone.add(object_id)
+        assert not (ok and _first_clear(scene.without(gone), scene.target)), order
+
+
+def test_a_search_bounded_below_the_fewest_picks_finds_nothing() -> None:
+    assert hand_clearing(flanked(), "t", max_states=0) is None
+    assert hand_clearing(flanked(), "t", max_picks=2) is not None
+
+
+# -- in the episode ----------------------------------------------------------------------------
+
+
+def test_a_target_the_hand_cannot_reach_is_retrieved_after_the_footprint_search_frees_it() -> None:
+    # n stands 5 mm to the right of t. The task layer finds t free (n blocks only the
+    # half-plane facing it); the fingers meet n in every direction the walls leave t, while n
+    # can leave at a slant with t behind its fingertips. The recovery relocates n.
+    scene = scene_of(("t", 0.20, 0.20), ("n", 0.28, 0.20))
+    assert hand_clearing(scene, "t", max_picks=1) is None
+    result = run_episode(scene, EpisodeOptions(physics=False))
+    assert result.success, result.failure_reason
+    assert result.initial_plan == () and result.relocations == ("n",)
+    assert any(r.kind == "approach_blocked" and "relocating n first (footprint search)" in r.detail
+               for r in result.recoveries)
+
+
+def test_a_target_with_a_neighbour_behind_comes_out_in_physics_disturbing_nothing() -> None:
+    # A neighbour 6 mm away, diagonally behind: at a full-depth grasp the fingertips would
+    # reach into it when the target is pulled straight out; stopping short clears it, and the
+    # shallow grasp still carries the target out.
+    d = 2 * R + 0.006
+    scene = scene_of(("t", 0.30, 0.15), ("n", 0.30 + d * math.sqrt(0.5), 0.15 + d * math.sqrt(0.5)))
+    assert hand_hits(scene, "t", STRAIGHT_OUT, HandFootprint(max_backoff=0.0)) == ("n",)
+    assert 0.0 < grasp_backoff(scene, "t", STRAIGHT_OUT) <= HandFootprint().max_backoff
+    result = run_episode(scene, EpisodeOptions(physics=True))
+    assert result.success, result.failure_reason
+    assert result.relocations == () and result.disturbed == ()
+    assert result.steps[-1].approach_deg == pytest.approx(270.0)
