@@ -19,9 +19,11 @@ from tamp.executor.hand import (
     leaves_between_walls,
     needed_backoff,
 )
+from tamp.executor.motions import near_neighbours
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
+from tamp.sim.collision import DEFAULT_MARGIN
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -43,7 +45,8 @@ def test_a_neighbour_just_behind_is_cleared_by_stopping_the_grasp_short() -> Non
     fp = HandFootprint()
     assert hand_hits(scene, "t", STRAIGHT_OUT) == ()
     backoff = grasp_backoff(scene, "t", STRAIGHT_OUT)
-    assert backoff == pytest.approx(fp.reach + R - (2 * R + 0.001))
+    # the closed fingers reach furthest beyond the axis
+    assert backoff == pytest.approx(fp.closed_reach + R - (2 * R + 0.001))
     assert 0.0 < backoff <= fp.max_backoff
     # the full-depth grasp alone would put the fingertips into it
     assert hand_hits(scene, "t", STRAIGHT_OUT, replace(fp, max_backoff=0.0)) == ("n",)
@@ -58,7 +61,7 @@ def test_a_neighbour_beside_the_object_is_hit_whatever_the_grasp_depth() -> None
 
 def test_neighbours_beyond_the_fingertips_or_beside_the_strip_ask_nothing() -> None:
     fp = HandFootprint()
-    far_behind = 0.25 + fp.reach + R + 0.001
+    far_behind = 0.25 + max(fp.reach, fp.closed_reach) + R + 0.001
     wide = 0.30 + fp.half_width + R + 0.001
     scene = scene_of(("t", 0.30, 0.25), ("back", 0.30, far_behind), ("side", wide, 0.20))
     needed = needed_backoff(scene, "t", [STRAIGHT_OUT, STRAIGHT_OUT])
@@ -176,14 +179,27 @@ def test_a_target_the_hand_cannot_reach_is_retrieved_after_the_footprint_search_
 
 
 def test_a_target_with_a_neighbour_behind_comes_out_in_physics_disturbing_nothing() -> None:
-    # A neighbour 6 mm away, diagonally behind: at a full-depth grasp the fingertips would
-    # reach into it when the target is pulled straight out; stopping short clears it, and the
-    # shallow grasp still carries the target out.
-    d = 2 * R + 0.006
-    scene = scene_of(("t", 0.30, 0.15), ("n", 0.30 + d * math.sqrt(0.5), 0.15 + d * math.sqrt(0.5)))
-    assert hand_hits(scene, "t", STRAIGHT_OUT, HandFootprint(max_backoff=0.0)) == ("n",)
+    # A neighbour 6 mm away, diagonally behind (35 deg off the hand axis): at a full-depth
+    # grasp the fingertips would reach into it when the target is pulled straight out;
+    # stopping short clears it, and the shallow grasp still carries the target out.
+    d, off = 2 * R + 0.006, math.radians(35.0)
+    scene = scene_of(("t", 0.30, 0.15), ("n", 0.30 + d * math.sin(off), 0.15 + d * math.cos(off)))
+    full_depth = HandFootprint(max_backoff=0.0)
+    assert hand_hits(scene, "t", STRAIGHT_OUT, full_depth) == ("n",)
     assert 0.0 < grasp_backoff(scene, "t", STRAIGHT_OUT) <= HandFootprint().max_backoff
     result = run_episode(scene, EpisodeOptions(physics=True))
     assert result.success, result.failure_reason
     assert result.relocations == () and result.disturbed == ()
-    assert result.steps[-1].approach_deg == pytest.approx(270.0)
+    # taken along a direction only the shallow grasp makes possible
+    phi = math.radians(result.steps[-1].approach_deg)
+    assert hand_hits(scene, "t", phi, full_depth) == ("n",) and hand_hits(scene, "t", phi) == ()
+
+
+def test_an_object_touching_a_neighbour_is_pulled_out_away_from_it() -> None:
+    # 0.5 mm apart, inside the 3 mm collision margin from the start: the pull-out may begin
+    # there because it only moves away from the neighbour.
+    scene = scene_of(("t", 0.30, 0.20), ("n", 0.30, 0.20 + 2 * R + 0.0005))
+    assert near_neighbours(scene, "t", DEFAULT_MARGIN) == ("n",)
+    result = run_episode(scene, EpisodeOptions(physics=False))
+    assert result.success, result.failure_reason
+    assert result.relocations == ()

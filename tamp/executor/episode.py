@@ -49,6 +49,7 @@ from tamp.executor.motions import (
     PickMotions,
     PutDownSite,
     Segment,
+    near_neighbours,
     plan_delivery,
     plan_pick,
     plan_put_down,
@@ -413,7 +414,8 @@ class _Episode:
         obj = scene.object(decision.object)
         is_target = decision.object == scene.target
         settings = self.options.motion
-        checkers = Checkers(self.world, obj.id, settings.margin)
+        checkers = Checkers(self.world, obj.id, settings.margin,
+                            near_neighbours(scene, obj.id, settings.margin))
         blocked: MotionFailure | None = None
         # The footprint only orders the directions; the 3D checks decide.
         directions, hand_blockers = self._directions(scene, decision)

@@ -11,6 +11,10 @@ the object's centre; ``b`` sideways), the hand and the arm behind it occupy the 
 ``a < reach, |b| < half_width``. A neighbour j of radius r_j is hit when its centre is in the
 strip grown by r_j. The strip runs back to the robot: the whole approach and retreat sweep it.
 A neighbour clears the hand when it stands beside the strip, or beyond the fingertips.
+Closing the fingers (to the robot's ``closed`` state, past contact) curls them in and forward:
+at the grasp they reach 43.3 mm beyond the axis within 47.4 mm of it (measured on the URDF's
+finger boxes), a second, narrower and longer rectangle ``a < closed_reach,
+|b| < closed_half_width`` that a neighbour must clear as well.
 
 Grasp depth: a neighbour just behind the object (beyond its axis) is cleared by a shallower
 grasp. The hand stops short of the object's axis by up to ``max_backoff`` (the side grasp's
@@ -44,12 +48,17 @@ class HandFootprint:
     reach : float
         Reach of the fingertips beyond the object's axis (35.4 mm) at a full-depth grasp,
         plus the margin.
+    closed_half_width, closed_reach : float
+        The same for the closed hand at the grasp (47.4 mm and 43.3 mm), with the same
+        allowances.
     max_backoff : float
         Largest distance the grasp may stop short of the object's axis (the side grasp's).
     """
 
     half_width: float = 0.085
     reach: float = 0.042
+    closed_half_width: float = 0.059
+    closed_reach: float = 0.050
     max_backoff: float = GraspOptions().max_backoff
 
 
@@ -83,8 +92,11 @@ def needed_backoff(scene: Scene, object_id: str, phis: ArrayLike,
     # along the hand (into the shelf, -u) and sideways of it, for every direction
     a = -(delta[:, :1] * np.cos(phis) + delta[:, 1:] * np.sin(phis))
     b = delta[:, :1] * np.sin(phis) - delta[:, 1:] * np.cos(phis)
-    needed = fp.reach + radius - a
-    return np.where((needed > 0.0) & (np.abs(b) < fp.half_width + radius), needed, -np.inf)
+    preshaped = np.where(np.abs(b) < fp.half_width + radius, fp.reach + radius - a, -np.inf)
+    closed = np.where(np.abs(b) < fp.closed_half_width + radius, fp.closed_reach + radius - a,
+                      -np.inf)
+    needed = np.maximum(preshaped, closed)
+    return np.where(needed > 0.0, needed, -np.inf)
 
 
 def hand_hits(scene: Scene, object_id: str, phi: float,

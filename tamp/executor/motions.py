@@ -145,25 +145,48 @@ class MotionSettings:
     approach_speed: float = APPROACH_SPEED
 
 
-class Checkers:
-    """The collision checkers of one step, made once from the world as it is observed."""
+def near_neighbours(scene: Scene, object_id: str, margin: float) -> tuple[str, ...]:
+    """Objects whose footprint disc comes within ``margin`` (m) of ``object_id``'s."""
+    obj = scene.object(object_id)
+    return tuple(o.id for o in scene.objects if o.id != object_id
+                 and math.hypot(o.x - obj.x, o.y - obj.y) - o.radius - obj.radius < margin)
 
-    def __init__(self, world: World, object_id: str, margin: float) -> None:
+
+class Checkers:
+    """The collision checkers of one step, made once from the world as it is observed.
+
+    ``near`` are the objects standing within the margin of the one to pick (generated scenes
+    let footprints touch). Its pull-out starts inside their margin, so the lift and the
+    retreat are checked by ``pulling_lift`` and ``pulling``, which let the held object be near
+    them; :func:`plan_pick` only pulls along directions that move away from every one of them,
+    so the gap never shrinks.
+    """
+
+    def __init__(self, world: World, object_id: str, margin: float,
+                 near: tuple[str, ...] = ()) -> None:
         preshape = world.robot.finger_positions("preshape")
         closed = world.robot.finger_positions("closed")
         self.object_id = object_id
+        self.near = near
         self.free = make_collision_fn(world, margin=margin, fingers=preshape)
         self.touching = make_collision_fn(world, margin=margin, fingers=preshape,
                                           ignore=(("hand", object_id),))
         self.holding = make_collision_fn(world, margin=margin, fingers=closed,
                                          ignore=(object_id,))
         # The held object leaves the floor (or reaches the table) while these lines run.
-        self.lifting = make_collision_fn(world, margin=margin, fingers=closed,
-                                         ignore=(object_id, (object_id, "shelf.floor"),
-                                                 (object_id, STAGING_TABLE)))
+        lifting = (object_id, (object_id, "shelf.floor"), (object_id, STAGING_TABLE))
+        self.lifting = make_collision_fn(world, margin=margin, fingers=closed, ignore=lifting)
+        self.pulling, self.pulling_lift = self.holding, self.lifting
+        if near:
+            apart = tuple((object_id, n) for n in near)
+            self.pulling = make_collision_fn(world, margin=margin, fingers=closed,
+                                             ignore=(object_id, *apart))
+            self.pulling_lift = make_collision_fn(world, margin=margin, fingers=closed,
+                                                  ignore=lifting + apart)
 
     def close(self) -> None:
-        for c in (self.free, self.touching, self.holding, self.lifting):
+        for c in {id(c): c for c in (self.free, self.touching, self.holding, self.lifting,
+                                     self.pulling, self.pulling_lift)}.values():
             c.close()
 
 
@@ -328,7 +351,7 @@ def _closable_grasp(world: World, obj: SceneObject, phi: float, scene: Scene,
         if ik is None:
             return poses, None
         held = HeldObject(obj.id, poses.grasp_from_object)
-        if checkers.lifting.is_valid(ik.grasp.q, held):
+        if checkers.pulling_lift.is_valid(ik.grasp.q, held):
             return poses, ik
         if poses.backoff == min_backoff and extra > 0.0:
             break  # not a back-wall case: more clearance changes nothing
@@ -341,6 +364,13 @@ def plan_pick(world: World, obj: SceneObject, phi: float, scene: Scene, q_start:
               ) -> tuple[PickMotions, GraspPoses] | MotionFailure:
     """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along ``phi``."""
     t0 = time.perf_counter()
+    u = (math.cos(phi), math.sin(phi))
+    closing = [n.id for n in scene.objects if n.id in checkers.near
+               and (n.x - obj.x) * u[0] + (n.y - obj.y) * u[1] > 1e-9]
+    if closing:
+        return MotionFailure("cartesian", f"pulling {obj.id} out along "
+                             f"{math.degrees(phi) % 360:.1f} deg would close on "
+                             f"{', '.join(closing)}")
     with world.preserved():
         poses, ik = _closable_grasp(world, obj, phi, scene, q_start, checkers, settings, rng)
         held = HeldObject(obj.id, poses.grasp_from_object)
@@ -363,10 +393,10 @@ def plan_pick(world: World, obj: SceneObject, phi: float, scene: Scene, q_start:
                                  blocking=blocking)
         lifted = poses.grasp.copy()
         lifted[2, 3] = poses.retreat[2, 3]
-        lift = _line(world, poses.grasp, lifted, approach[1], checkers.lifting, held,
+        lift = _line(world, poses.grasp, lifted, approach[1], checkers.pulling_lift, held,
                      settings, rng)
         retreat = None if lift is None else _line(world, lifted, poses.retreat, lift[1],
-                                                  checkers.holding, held, settings, rng)
+                                                  checkers.pulling, held, settings, rng)
         if lift is None or retreat is None:
             return MotionFailure("cartesian", f"no smooth retreat for {obj.id}")
         query = plan_joint_motion(world, q_start, ik.pre_grasp.q, checkers.free, None,
