@@ -9,7 +9,8 @@ object's axis and reach 35 mm beyond it (``GraspOptions.fingertips``), so that n
 In the grasp frame of object o pulled out along u (``a`` along the hand axis -u, positive beyond
 the object's centre; ``b`` sideways), the hand and the arm behind it occupy the half-strip
 ``a < reach, |b| < half_width``. A neighbour j of radius r_j is hit when its centre is in the
-strip grown by r_j. The strip runs back to the robot: the whole approach and retreat sweep it.
+strip grown by r_j (with rounded corners: a disc diagonally past the fingertips may clear).
+The strip runs back to the robot: the whole approach and retreat sweep it.
 A neighbour clears the hand when it stands beside the strip, or beyond the fingertips.
 Closing the fingers (to the robot's ``closed`` state, past contact) curls them in and forward:
 at the grasp they reach 43.3 mm beyond the axis within 47.4 mm of it (measured on the URDF's
@@ -43,22 +44,21 @@ class HandFootprint:
     Attributes
     ----------
     half_width : float
-        Sideways reach of the fingers (73.4 mm), plus the finger boxes' half thickness and the
-        collision margin.
+        Sideways reach of the preshaped fingers (73.4 mm), plus the 3 mm collision margin and
+        0.3 mm for the inflated boxes' corners.
     reach : float
-        Reach of the fingertips beyond the object's axis (35.4 mm) at a full-depth grasp,
-        plus the margin.
+        Reach of the preshaped fingertips beyond the object's axis (35.4 mm) at a full-depth
+        grasp, with the same allowance.
     closed_half_width, closed_reach : float
-        The same for the closed hand at the grasp (47.4 mm and 43.3 mm), with the same
-        allowances.
+        The same for the closed hand at the grasp (47.4 mm and 43.3 mm).
     max_backoff : float
         Largest distance the grasp may stop short of the object's axis (the side grasp's).
     """
 
-    half_width: float = 0.085
-    reach: float = 0.042
-    closed_half_width: float = 0.059
-    closed_reach: float = 0.050
+    half_width: float = 0.077
+    reach: float = 0.039
+    closed_half_width: float = 0.051
+    closed_reach: float = 0.047
     max_backoff: float = GraspOptions().max_backoff
 
 
@@ -92,11 +92,21 @@ def needed_backoff(scene: Scene, object_id: str, phis: ArrayLike,
     # along the hand (into the shelf, -u) and sideways of it, for every direction
     a = -(delta[:, :1] * np.cos(phis) + delta[:, 1:] * np.sin(phis))
     b = delta[:, :1] * np.sin(phis) - delta[:, 1:] * np.cos(phis)
-    preshaped = np.where(np.abs(b) < fp.half_width + radius, fp.reach + radius - a, -np.inf)
-    closed = np.where(np.abs(b) < fp.closed_half_width + radius, fp.closed_reach + radius - a,
-                      -np.inf)
-    needed = np.maximum(preshaped, closed)
+    needed = np.maximum(_past(a, b, radius, fp.reach, fp.half_width),
+                        _past(a, b, radius, fp.closed_reach, fp.closed_half_width))
     return np.where(needed > 0.0, needed, -np.inf)
+
+
+def _past(a: NDArray[np.float64], b: NDArray[np.float64], radius: NDArray[np.float64],
+          reach: float, half_width: float) -> NDArray[np.float64]:
+    """How far the rectangle ``a < reach, |b| < half_width`` must back off to clear the discs.
+
+    Exact for a disc against the rectangle's corner (the rectangle grown by the disc has
+    rounded corners); ``-inf`` for a disc beside it.
+    """
+    side = np.abs(b) - half_width
+    depth = np.sqrt(np.clip(radius ** 2 - np.clip(side, 0.0, None) ** 2, 0.0, None))
+    return np.where(side < radius, reach + depth - a, -np.inf)
 
 
 def hand_hits(scene: Scene, object_id: str, phi: float,
