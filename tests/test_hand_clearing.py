@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tamp.executor.clearing import hand_clearing
+from tamp.executor.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import (
     HandFootprint,
@@ -24,6 +24,7 @@ from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
+from tamp.task.geometry import wrap
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -155,6 +156,21 @@ def test_every_pick_of_a_sequence_is_clear_at_its_turn_and_none_shorter_exists(s
                 break
             gone.add(object_id)
         assert not (ok and _first_clear(scene.without(gone), scene.target)), order
+
+
+def test_directions_out_of_the_arms_reach_are_left_out_and_a_neighbour_moves_instead() -> None:
+    # t can leave only at a slant away from n; once those directions are known to be out of
+    # reach (no IK), the search frees another one by moving n.
+    scene = scene_of(("t", 0.30, 0.10), ("n", 0.30 - 2 * R - 0.005, 0.10))
+    assert [p.object for p in hand_clearing(scene, "t")] == ["t"]
+    obj = scene.object("t")
+    phi0 = math.atan2(scene.robot.base[1] - obj.y, scene.robot.base[0] - obj.x)
+    clear = [phi0 + math.radians(k) for k in range(-70, 71)
+             if _pickable(scene, "t", phi0 + math.radians(k))]
+    assert clear
+    picks = hand_clearing(scene, "t", excluded={"t": tuple(clear)})
+    assert picks is not None and [p.object for p in picks] == ["n", "t"]
+    assert all(abs(float(wrap(picks[-1].phi - c))) >= EXCLUDED_HALF_WIDTH for c in clear)
 
 
 def test_a_search_bounded_below_the_fewest_picks_finds_nothing() -> None:

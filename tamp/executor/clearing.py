@@ -15,14 +15,20 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from tamp.executor.hand import HandFootprint, leaves_between_walls, needed_backoff
 from tamp.scene import Scene
+from tamp.task.geometry import wrap
 
-__all__ = ["HandPick", "hand_clearing"]
+__all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
+
+#: Half-width (rad) of the band left out around each excluded direction: the executor tries
+#: directions 5 deg apart, so a failed one stands for the untried ones up to its neighbours.
+EXCLUDED_HALF_WIDTH = math.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -49,14 +55,17 @@ class _Table:
     hits: tuple[np.ndarray, ...]  # (N, D_i) bool, row j: object j hits i's hand (row i False)
 
 
-def _table(scene: Scene, half_angle_deg: float, walls: bool, fp: HandFootprint) -> _Table:
+def _table(scene: Scene, half_angle_deg: float, walls: bool, fp: HandFootprint,
+           excluded: Mapping[str, Sequence[float]]) -> _Table:
     base_x, base_y = scene.robot.base
     offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
     phis, hits = [], []
     for i, obj in enumerate(scene.objects):
         phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
+        avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
         candidates = np.array([phi for phi in phi0 + offsets if math.sin(phi) < 0.0
-                               and (not walls or leaves_between_walls(scene, obj.id, phi))])
+                               and (not walls or leaves_between_walls(scene, obj.id, phi))
+                               and not np.any(np.abs(wrap(phi - avoid)) < EXCLUDED_HALF_WIDTH)])
         row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
         if candidates.size:
             hit = needed_backoff(scene, obj.id, candidates, fp) > fp.max_backoff
@@ -74,7 +83,8 @@ def _clear_direction(table: _Table, i: int, present: np.ndarray) -> float | None
 
 def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
                   walls: bool = True, footprint: HandFootprint | None = None,
-                  max_picks: int = 6, max_states: int = 20000
+                  max_picks: int = 6, max_states: int = 20000,
+                  excluded: Mapping[str, Sequence[float]] | None = None
                   ) -> tuple[HandPick, ...] | None:
     """The fewest picks, under the hand's footprint, after which ``object_id`` can be grasped.
 
@@ -93,6 +103,9 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
         Longest sequence searched, ``object_id``'s own pick included.
     max_states : int
         Removal sets examined before giving up (bounds the time at N = 20).
+    excluded : mapping of str to sequence of float, optional
+        World directions (rad) per object that do not count, each with the
+        :data:`EXCLUDED_HALF_WIDTH` around it (directions the arm was found not to reach).
 
     Returns
     -------
@@ -103,7 +116,7 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
     fp = footprint or HandFootprint()
     ids = [o.id for o in scene.objects]
     target = ids.index(object_id)
-    table = _table(scene, half_angle_deg, walls, fp)
+    table = _table(scene, half_angle_deg, walls, fp, excluded or {})
     start = np.ones(len(ids), dtype=bool)
     parent: dict[bytes, tuple[bytes, HandPick] | None] = {start.tobytes(): None}
     queue = deque([(start, 0)])

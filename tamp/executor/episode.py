@@ -21,8 +21,13 @@ Recoveries, each recorded in the step that needed it:
   :func:`~tamp.executor.motions.plan_joint_motion`); if that fails too, ``other_object``;
 - ``other_object``: the pick is set aside for this round and the plan's next pick that is
   accessible now is taken instead;
-- ``approach_blocked``: the hand would hit another object on its straight way in (the planar
-  model's disc is smaller than the real hand); that object is relocated first;
+- ``approach_blocked``: the hand would hit another object on its way in or at the grasp (the
+  planar model's disc is smaller than the real hand). The pick that frees it comes first:
+  the first of the fewest footprint-clear picks that make the object graspable
+  (:mod:`tamp.executor.clearing`, "footprint search" in the record), or else the object in
+  the way itself;
+- ``reach_blocked``: every direction where the hand clears the neighbours is out of the arm's
+  reach (no verified IK); the footprint search frees another direction first;
 - ``shelf_placement``: no staging slot took the obstacle (the area is full, or no slot was
   reachable), so it was put down inside the shelf.
 
@@ -171,6 +176,8 @@ class _Attempt:
     phi: float = math.nan
     site: PutDownSite | None = None
     plan_time_s: float = 0.0
+    #: Directions (rad) that failed for want of IK or a smooth Cartesian line.
+    unreachable: list[float] = field(default_factory=list)
 
 
 class _Episode:
@@ -295,16 +302,23 @@ class _Episode:
             if attempt.failure is None:
                 return True, attempt, decision
             failure = attempt.failure
+            blocker = None
             if failure.stage == "approach" and failure.blocking:
-                blocker = (self._clearing_decision(scene, decision.object, tried)
+                kind = "approach_blocked"
+                blocker = (self._clearing_decision(scene, decision.object, tried,
+                                                   attempt.unreachable)
                            or self._blocker_decision(scene, failure.blocking, tried))
-                if blocker is not None:
-                    how = " (footprint search)" if blocker.note == "hand_clearing" else ""
-                    carried = [*attempt.recoveries, Recovery(
-                        "approach_blocked", f"{failure.detail}; relocating "
-                                            f"{blocker.object} first{how}")]
-                    queue.insert(0, blocker)
-                    continue
+            elif failure.stage in ("ik", "cartesian") and attempt.unreachable:
+                # The clear directions are out of the arm's reach: free another one.
+                kind = "reach_blocked"
+                blocker = self._clearing_decision(scene, decision.object, tried,
+                                                  attempt.unreachable)
+            if blocker is not None:
+                how = " (footprint search)" if blocker.note == "hand_clearing" else ""
+                carried = [*attempt.recoveries, Recovery(
+                    kind, f"{failure.detail}; relocating {blocker.object} first{how}")]
+                queue.insert(0, blocker)
+                continue
             if not queue or decision.object == scene.target and not failure.blocking:
                 return False, attempt, decision
             carried = [*attempt.recoveries, Recovery(
@@ -312,17 +326,22 @@ class _Episode:
                                 f"{queue[0].object}")]
         return False, attempt, decision
 
-    def _clearing_decision(self, scene: Scene, object_id: str, tried: set[str]
-                           ) -> Decision | None:
+    def _clearing_decision(self, scene: Scene, object_id: str, tried: set[str],
+                           unreachable: list[float]) -> Decision | None:
         """The first pick of the fewest that let the hand reach ``object_id`` (footprint search).
 
-        ``None`` when the footprint finds ``object_id`` clear already (the 3D checks saw more
-        than it does), finds no sequence, or its first pick was tried this round.
+        Directions of ``object_id`` that already failed for want of IK (``unreachable``, rad)
+        do not count as a way in. ``None`` when the footprint finds ``object_id`` clear already
+        (the 3D checks saw more than it does), finds no sequence, or its first pick was tried
+        this round or was relocated before.
         """
         half = max(scene.robot.approach_half_angle_deg, self.options.search_half_angle_deg)
-        picks = hand_clearing(scene, object_id, half_angle_deg=half)
+        picks = hand_clearing(scene, object_id, half_angle_deg=half,
+                              excluded={object_id: tuple(unreachable)})
         if picks is None or len(picks) < 2 or picks[0].object in tried:
             return None
+        if picks[0].object in self.relocated:
+            return None  # put down inside the shelf already: moving it again would loop
         layout = Layout.from_scene(scene)
         i = layout.index(picks[0].object)
         free = free_intervals(layout, i, layout.all_present())
@@ -432,6 +451,8 @@ class _Episode:
                     attempt.failure = result
                     if result.stage == "approach" and result.blocking and blocked is None:
                         blocked = result
+                    if result.stage in ("ik", "cartesian"):
+                        attempt.unreachable.append(phi)
                     if result.stage in ("ik", "cartesian", "approach"):
                         continue
                     break

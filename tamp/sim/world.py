@@ -176,9 +176,11 @@ DEFAULT_MOUNT = RobotMount()
 class StagingArea:
     """A side table outside the shelf where relocated objects are put down.
 
-    The default stands behind the robot (the shelf is in front of it), 0.56-0.69 m from the
-    base axis, its top level with the shelf floor so the same horizontal side grasp puts
-    objects down and picks them up there. It stays out of the space the arm sweeps when it
+    The default stands behind the robot (the shelf is in front of it), its 8 slots 0.56-0.70 m
+    from the base axis, its top level with the shelf floor so the same horizontal side grasp
+    puts objects down and picks them up there. (A 0.40 m wide table with 6 slots ran out in
+    dense N = 10 episodes; the wider one blocks no more retreats of the reachability map,
+    every 7th grasp: 13 misses either way.) It stays out of the space the arm sweeps when it
     reaches into the shelf and pulls objects out: tables beside the robot (left, right, in
     front, at the floor height or 0.2 m lower) blocked 6-25 % of the retreats of the
     reachability map, and a counter beside the shelf is hidden behind the side wall; this one
@@ -204,7 +206,7 @@ class StagingArea:
     """
 
     centre: tuple[float, float] = (0.30, -0.82)
-    size: tuple[float, float] = (0.40, 0.26)
+    size: tuple[float, float] = (0.52, 0.26)
     top_z: float = 0.0
     thickness: float = 0.02
     pitch: float = 0.12
