@@ -13,7 +13,7 @@ grasp may stop up to 3 cm short of the object's axis to clear a neighbour behind
 succeed with side grasps whatever the task layer chooses (the footprint is what the executor
 searches with; its 3D checks decide, and rarely find more).
 
-Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; about a minute).
+Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; about a second).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def main() -> None:
                         help="the fingers' sideways reach incl. margin (m)")
     parser.add_argument("--max-backoff", type=float, default=HandFootprint().max_backoff,
                         help="how far the grasp may stop short of the object's axis (m)")
-    parser.add_argument("--max-relocations", type=int, default=6)
+    parser.add_argument("--max-relocations", type=int, default=11)
     parser.add_argument("--min-gap", type=float, default=0.0)
     args = parser.parse_args()
     footprint = HandFootprint(half_width=args.half_width, max_backoff=args.max_backoff)

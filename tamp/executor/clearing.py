@@ -83,7 +83,7 @@ def _clear_direction(table: _Table, i: int, present: np.ndarray) -> float | None
 
 def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
                   walls: bool = True, footprint: HandFootprint | None = None,
-                  max_picks: int = 6, max_states: int = 20000,
+                  max_picks: int = 12, max_states: int = 20000,
                   excluded: Mapping[str, Sequence[float]] | None = None
                   ) -> tuple[HandPick, ...] | None:
     """The fewest picks, under the hand's footprint, after which ``object_id`` can be grasped.
