@@ -53,12 +53,16 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
     for n, method in keys:
         group = [r for r in records if r["n"] == n and r["method"] == method]
         ok = [r for r in group if r["success"]]
+        # a job that died before its episode ran (e.g. a scene the generator cannot place)
+        # has no disturbance or planning time; it still counts as a failed episode
+        planning = [r["planning_time_s"] for r in group if r["planning_time_s"] is not None]
+        median = f"{statistics.median(planning):.2f}" if planning else "-"
         rows.append(
             f"| {n} | {method} | {len(group)} | {100.0 * len(ok) / len(group):.0f} % "
-            f"| {sum(r['disturbed'] for r in group)} "
+            f"| {sum(r['disturbed'] or 0 for r in group)} "
             f"| {_mean_std([r['relocations'] for r in ok])} "
             f"| {_mean_std([r['execution_time_s'] for r in ok])} "
-            f"| {statistics.median(r['planning_time_s'] for r in group):.2f} |")
+            f"| {median} |")
     failures = [r for r in records if not r["success"]]
     if failures:
         rows += ["", "Failures:"]

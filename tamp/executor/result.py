@@ -16,7 +16,9 @@ class Recovery:
         ``ik_direction`` (IK failed; another direction tried), ``planner_budget`` (planning
         failed; retried with a bigger budget), ``other_object`` (gave up on this pick for now and
         took another candidate), ``approach_blocked`` (the hand would hit an object on the way
-        in; that object is relocated first), ``placement`` (no staging slot; fell back).
+        in or at the grasp; the pick that frees it is made first), ``reach_blocked`` (every
+        direction the hand clears is out of the arm's reach; a pick that frees another is
+        made first), ``shelf_placement`` (no staging slot; put down inside the shelf).
     detail : str
         Human-readable specifics.
     """
