@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from tamp.executor.clearing import hand_clearing
-from tamp.executor.hand import hand_hits, leaves_between_walls
+from tamp.executor.hand import hand_hits_along, leaves_between_walls
 from tamp.executor.motions import (
     Checkers,
     MotionFailure,
@@ -67,7 +67,7 @@ from tamp.scene import Scene, SceneError
 from tamp.sim.collision import HeldObject
 from tamp.sim.control import Controller, ControlOptions, FrameHook
 from tamp.sim.world import Pose, World
-from tamp.task.geometry import Layout, free_intervals, wrap
+from tamp.task.geometry import Layout, free_intervals, to_world_deg, wrap
 from tamp.task.methods import get_method
 from tamp.task.plan import Decision
 
@@ -178,6 +178,19 @@ class _Attempt:
     plan_time_s: float = 0.0
     #: Directions (rad) that failed for want of IK or a smooth Cartesian line.
     unreachable: list[float] = field(default_factory=list)
+
+
+def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
+                   note: str) -> Decision:
+    """A pick the executor adds for a recovery: object i along ``theta`` (approach frame, rad).
+
+    Unlike the task layer's picks it may lie outside the free intervals ``free`` (the hand's
+    footprint chose it); the 3D checks decide.
+    """
+    return Decision(object=layout.ids[i], approach_deg=to_world_deg(layout, i, theta),
+                    theta_deg=math.degrees(theta),
+                    free_deg=tuple((math.degrees(a), math.degrees(b)) for a, b in free.tolist()),
+                    note=note)
 
 
 class _Episode:
@@ -344,13 +357,8 @@ class _Episode:
             return None  # put down inside the shelf already: moving it again would loop
         layout = Layout.from_scene(scene)
         i = layout.index(picks[0].object)
-        free = free_intervals(layout, i, layout.all_present())
-        theta = float(wrap(picks[0].phi - layout.phi0[i]))
-        return Decision(object=picks[0].object, approach_deg=math.degrees(picks[0].phi) % 360.0,
-                        theta_deg=math.degrees(theta),
-                        free_deg=tuple((math.degrees(a), math.degrees(b))
-                                       for a, b in free.tolist()),
-                        note="hand_clearing")
+        return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
+                              free_intervals(layout, i, layout.all_present()), "hand_clearing")
 
     def _blocker_decision(self, scene: Scene, blocking: tuple[str, ...],
                           tried: set[str]) -> Decision | None:
@@ -369,10 +377,7 @@ class _Episode:
             free = free_intervals(layout, i, present)
             if free.shape[0]:
                 mid = float(np.clip(0.0, free[0, 0], free[0, 1]))
-                return Decision(object=object_id, approach_deg=math.degrees(
-                    layout.phi0[i] + mid) % 360.0, theta_deg=math.degrees(mid),
-                    free_deg=tuple((math.degrees(a), math.degrees(b)) for a, b in free.tolist()),
-                    note="approach_blocked")
+                return _recovery_pick(layout, i, mid, free, "approach_blocked")
         for object_id in blocking:
             if object_id == scene.target or object_id not in layout.ids:
                 continue
@@ -399,19 +404,19 @@ class _Episode:
         half = math.radians(max(scene.robot.approach_half_angle_deg,
                                 self.options.search_half_angle_deg))
         free = [(math.radians(lo), math.radians(hi)) for lo, hi in decision.free_deg]
-        grid = []
+        keys, phis = [], []
         for k in range(-int(math.degrees(half)), int(math.degrees(half)) + 1):
             theta = math.radians(k)
             phi = float(wrap(phi0 + theta))
-            if not leaves_between_walls(scene, decision.object, phi):
-                continue
-            hits = hand_hits(scene, decision.object, phi)
-            inside = any(lo <= theta <= hi for lo, hi in free)
-            grid.append(((len(hits), not inside, abs(theta - planned), theta), phi, hits))
+            if leaves_between_walls(scene, decision.object, phi):
+                inside = any(lo <= theta <= hi for lo, hi in free)
+                keys.append((not inside, abs(theta - planned), theta))
+                phis.append(phi)
         if abs(planned) <= half + 1e-9:
-            planned_phi = float(wrap(phi0 + planned))
-            hits = hand_hits(scene, decision.object, planned_phi)
-            grid.append(((len(hits), False, 0.0, planned), planned_phi, hits))
+            keys.append((False, 0.0, planned))
+            phis.append(float(wrap(phi0 + planned)))
+        grid = [((len(hits), *key), phi, hits) for key, phi, hits
+                in zip(keys, phis, hand_hits_along(scene, decision.object, phis), strict=True)]
         grid.sort(key=lambda g: g[0])
         if not grid:
             return [], ()

@@ -109,6 +109,23 @@ def _past(a: NDArray[np.float64], b: NDArray[np.float64], radius: NDArray[np.flo
     return np.where(side < radius, reach + depth - a, -np.inf)
 
 
+def hand_hits_along(scene: Scene, object_id: str, phis: ArrayLike,
+                    footprint: HandFootprint | None = None) -> list[tuple[str, ...]]:
+    """:func:`hand_hits` for many directions at once (one footprint evaluation).
+
+    Returns
+    -------
+    list of tuple of str
+        Per direction of ``phis``, the ids of the objects hit, nearest the object first.
+    """
+    fp = footprint or HandFootprint()
+    obj = scene.object(object_id)
+    others = sorted((math.hypot(o.x - obj.x, o.y - obj.y), k, o.id)
+                    for k, o in enumerate(o for o in scene.objects if o.id != object_id))
+    hit = needed_backoff(scene, object_id, phis, fp) > fp.max_backoff
+    return [tuple(i for _, k, i in others if hit[k, d]) for d in range(hit.shape[1])]
+
+
 def hand_hits(scene: Scene, object_id: str, phi: float,
               footprint: HandFootprint | None = None) -> tuple[str, ...]:
     """Objects the hand meets when ``object_id`` is grasped to leave along ``phi``.
@@ -128,13 +145,7 @@ def hand_hits(scene: Scene, object_id: str, phi: float,
     tuple of str
         Ids of the objects hit, nearest the object first.
     """
-    fp = footprint or HandFootprint()
-    obj = scene.object(object_id)
-    others = [o for o in scene.objects if o.id != object_id]
-    needed = needed_backoff(scene, object_id, [phi], fp)[:, 0]
-    hits = sorted((math.hypot(o.x - obj.x, o.y - obj.y), o.id)
-                  for o, n in zip(others, needed, strict=True) if n > fp.max_backoff)
-    return tuple(i for _, i in hits)
+    return hand_hits_along(scene, object_id, [phi], footprint)[0]
 
 
 def grasp_backoff(scene: Scene, object_id: str, phi: float,

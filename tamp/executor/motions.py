@@ -365,8 +365,8 @@ def plan_pick(world: World, obj: SceneObject, phi: float, scene: Scene, q_start:
     """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along ``phi``."""
     t0 = time.perf_counter()
     u = (math.cos(phi), math.sin(phi))
-    closing = [n.id for n in scene.objects if n.id in checkers.near
-               and (n.x - obj.x) * u[0] + (n.y - obj.y) * u[1] > 1e-9]
+    closing = [n.id for n in map(scene.object, checkers.near)
+               if (n.x - obj.x) * u[0] + (n.y - obj.y) * u[1] > 1e-9]
     if closing:
         return MotionFailure("cartesian", f"pulling {obj.id} out along "
                              f"{math.degrees(phi) % 360:.1f} deg would close on "

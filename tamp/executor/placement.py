@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.executor.hand import hand_hits, leaves_between_walls
+from tamp.executor.hand import hand_hits_along, leaves_between_walls
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.geometry import Layout, free_intervals, wrap
 from tamp.task.plan import Plan
@@ -128,15 +128,16 @@ def _put_down_direction(scene: Scene, object_id: str) -> tuple[float, int] | Non
     layout = Layout.from_scene(scene)
     i = layout.index(object_id)
     free = free_intervals(layout, i, layout.all_present())
-    best = None
+    thetas, phis = [], []
     for lo, hi in free.tolist():
         for theta in np.arange(math.ceil(math.degrees(lo)), math.degrees(hi) + 1e-9, 1.0):
             phi = float(wrap(layout.phi0[i] + math.radians(theta)))
-            if not leaves_between_walls(scene, object_id, phi):
-                continue
-            key = (len(hand_hits(scene, object_id, phi)), abs(theta))
-            if best is None or key < best[0]:
-                best = (key, phi)
-    if best is None:
+            if leaves_between_walls(scene, object_id, phi):
+                thetas.append(float(theta))
+                phis.append(phi)
+    if not phis:
         return None
-    return best[1], best[0][0]
+    hits = hand_hits_along(scene, object_id, phis)
+    # fewest hits, then nearest the front; the first such in grid order on ties
+    k = min(range(len(phis)), key=lambda k: (len(hits[k]), abs(thetas[k])))
+    return phis[k], len(hits[k])
