@@ -2,21 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("bench_episodes",
-                                                  ROOT / "scripts" / "bench_episodes.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_episodes"] = module
-    spec.loader.exec_module(module)
-    return module
-
 
 def _record(seed: int, success: bool, **overrides) -> dict:
     record = {"n": 20, "seed": seed, "method": "vfh", "success": success,
@@ -27,15 +12,17 @@ def _record(seed: int, success: bool, **overrides) -> dict:
     return record
 
 
-def test_a_job_that_died_before_its_episode_is_a_failure_in_the_table() -> None:
+def test_a_job_that_died_before_its_episode_is_a_failure_in_the_table(load_script) -> None:
     died = _record(2, False, failure_reason="exception: SceneError: could not place object",
                    disturbed=None, disturbed_detail=None, relocations=None,
                    execution_time_s=None, planning_time_s=None)
-    rows = _script().table([_record(0, True), _record(1, False), died], "kinematic")
+    table = load_script("bench_episodes").table
+    rows = table([_record(0, True), _record(1, False), died], "kinematic")
     assert "| 20 | vfh | 3 | 33 % | 0 | 2.00 (0.00) | 100.00 (0.00) | 5.00 |" in rows
     assert "- N=20 seed=2 vfh: exception: SceneError: could not place object" in rows
 
 
-def test_a_cell_with_no_planning_time_says_so() -> None:
+def test_a_cell_with_no_planning_time_says_so(load_script) -> None:
     died = _record(0, False, disturbed=None, planning_time_s=None)
-    assert "| 20 | vfh | 1 | 0 % | 0 | - | - | - |" in _script().table([died], "kinematic")
+    table = load_script("bench_episodes").table
+    assert "| 20 | vfh | 1 | 0 % | 0 | - | - | - |" in table([died], "kinematic")

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -38,14 +36,6 @@ MAP_REQUIRED_RATE = 0.99
 def world():
     with World.build(LONE) as w:
         yield w
-
-
-def _load_script(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
 
 
 # -- grasp geometry --------------------------------------------------------------------------------
@@ -223,10 +213,10 @@ def test_grasp_ik_solves_pre_grasp_grasp_and_retreat_holding_the_object(world):
 # -- the reachability map --------------------------------------------------------------------------
 
 
-def test_reachability_map_subset_has_verified_grasp_ik_for_nearly_every_grasp():
+def test_reachability_map_subset_has_verified_grasp_ik_for_nearly_every_grasp(load_script):
     """The issue's requirement, on every MAP_STRIDE-th case (scripts/reachability_map.py runs
     all of them); the misses are printed and listed in the failure message."""
-    reach = _load_script("reachability_map")
+    reach = load_script("reachability_map")
     cases = reach.map_cases(SCENE)
     assert len(cases) > 5000  # the full map: about 22 x 22 positions, several directions each
     subset = cases[::MAP_STRIDE]
@@ -237,8 +227,8 @@ def test_reachability_map_subset_has_verified_grasp_ik_for_nearly_every_grasp():
         f"{len(result.misses)} of {result.cases} grasps without verified IK:\n{misses}")
 
 
-def test_reachability_cases_cover_the_area_with_the_planar_exact_directions():
-    reach = _load_script("reachability_map")
+def test_reachability_cases_cover_the_area_with_the_planar_exact_directions(load_script):
+    reach = load_script("reachability_map")
     cases = reach.map_cases(SCENE)
     xs = sorted({c.x for c in cases})
     ys = sorted({c.y for c in cases})
