@@ -7,7 +7,7 @@
    collision-free pre-grasp configurations of front objects (y < 0.2 m) and deep objects
    (y > 0.3 m) of a 20-object generated scene (half each, cycling through the objects; a deep
    object's query is made once the blockers of its best direction are gone), with the arm's
-   OMPL settings (``tamp.executor.motions.ARM_MOTION``): success
+   OMPL settings (``tamp.executor.arm.ARM_MOTION``): success
    rate, median and max plan time (whole adapter call: straight-segment check, search,
    simplification, fine re-check), the time-parameterised path duration (toppra, JACO
    velocity and acceleration limits), and the median number of validity checks per query
@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_collision  # noqa: E402
 
-from tamp.executor.motions import ARM_MOTION  # noqa: E402
+from tamp.executor.arm import ARM_MOTION  # noqa: E402
 from tamp.generator import GeneratorOptions, generate  # noqa: E402
 from tamp.motion.grasps import grasp_poses  # noqa: E402
 from tamp.motion.ompl_adapter import plan_motion, seed_ompl  # noqa: E402

@@ -146,8 +146,8 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
                      time_limit: float) -> Any:
     from dataclasses import replace
 
+    from tamp.executor.arm import ARM_MOTION, MotionSettings
     from tamp.executor.episode import EpisodeOptions
-    from tamp.executor.motions import ARM_MOTION, MotionSettings
 
     motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner,
                      time_limit_s=time_limit)
@@ -155,16 +155,45 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
                           motion=MotionSettings(motion=motion))
 
 
+def _step_lines(k: int, step: Any) -> str:
+    """A step as printed the moment it is done: one line, then one per recovery."""
+    what = "target" if step.is_target else f"-> {step.placed_in} " \
+        f"({step.placed_at[0]:.2f}, {step.placed_at[1]:.2f})"
+    lines = [f"  step {k}: {step.kind} {step.object:<6} along {step.approach_deg:6.1f} deg  "
+             f"{what:<22} {step.duration_s:6.1f} s robot, {step.plan_time_s:5.2f} s planning"
+             + (f"  (the plan's first pick was {step.planned_object})" if step.substituted
+                else "")]
+    lines += [f"      recovery {r.kind} ({r.object}): {r.detail}" for r in step.recoveries]
+    return "\n".join(lines)
+
+
+class _StepPrinter:
+    """Prints each step as it finishes, and (on a terminal) which step is being planned."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.count = 0
+        self.live = enabled and sys.stderr.isatty()
+
+    def planning(self, k: int) -> None:
+        if self.live:
+            click.echo(f"\r  planning step {k}...", err=True, nl=False)
+
+    def __call__(self, step: Any) -> None:
+        self.count += 1
+        if self.enabled:
+            if self.live:
+                click.echo("\r\033[K", err=True, nl=False)
+            click.echo(_step_lines(self.count, step))
+            sys.stdout.flush()
+
+
 def _episode_summary(result: Any) -> str:
     lines = []
-    for k, step in enumerate(result.steps, 1):
-        what = "target" if step.is_target else f"-> {step.placed_in} " \
-            f"({step.placed_at[0]:.2f}, {step.placed_at[1]:.2f})"
-        lines.append(f"  step {k}: {step.object:<6} along {step.approach_deg:6.1f} deg  "
-                     f"{what:<22} {step.duration_s:6.1f} s robot, {step.plan_time_s:5.2f} s "
-                     f"planning" + (f", {len(step.recoveries)} recoveries"
-                                    if step.recoveries else ""))
     status = "success" if result.success else f"FAILED ({result.failure_reason})"
+    if result.initial_plan and tuple(result.relocations) != tuple(result.initial_plan):
+        lines.append(f"  executed relocations {list(result.relocations)} differ from the "
+                     f"first plan's {list(result.initial_plan)} (replanned after each move)")
     lines.append(f"{result.scene}: {status}; {len(result.relocations)} relocations "
                  f"{list(result.relocations)}, execution {result.execution_time_s:.1f} s "
                  f"(robot time), planning {result.planning_time_s:.1f} s (wall)")
@@ -206,7 +235,9 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
     scenario = Scenario.load(path)
     options = _episode_options(method, planner, seed, kinematic, time_limit)
     recorder = GifRecorder(record) if record is not None else None
-    result = run_episode(scenario, options, on_frame=recorder, gui=gui, label=str(path))
+    printer = _StepPrinter(enabled=not as_json)
+    result = run_episode(scenario, options, on_frame=recorder, on_step=printer,
+                         on_planning=printer.planning, gui=gui, label=str(path))
     if as_json:
         click.echo(json.dumps(result.to_json_dict()))
     else:
@@ -238,8 +269,10 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
     click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
     recorder = GifRecorder(out_dir / "episode.gif")
+    printer = _StepPrinter(enabled=True)
     result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0),
-                         on_frame=recorder, gui=gui, label=str(DEFAULT_SCENE))
+                         on_frame=recorder, on_step=printer, on_planning=printer.planning,
+                         gui=gui, label=str(DEFAULT_SCENE))
     click.echo(_episode_summary(result))
     recorder.save()
     click.echo(f"figure: {figure}\ngif: {recorder.path}")

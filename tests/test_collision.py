@@ -9,12 +9,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from tamp.core.contact import Contact
+from tamp.core.grasp import HeldObject
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import (
     DEFAULT_MARGIN,
-    HeldObject,
     make_collision_fn,
     reference_distances,
 )
@@ -84,7 +85,7 @@ def test_a_hand_driven_into_the_ceiling_is_invalid_and_named(lone_world, backend
     q = _ik(lone_world, _straight_in(0.30, 0.10, LONE.shelf.height - 0.03))
     with make_collision_fn(lone_world, backend=backend) as checker:
         assert not checker.is_valid(q)
-        assert "hand~shelf.ceiling" in checker.colliding(q)
+        assert Contact("hand", "shelf.ceiling") in checker.colliding(q)
 
 
 def test_a_hand_driven_into_an_object_is_invalid_unless_that_pair_is_ignored(lone_world,
@@ -93,12 +94,12 @@ def test_a_hand_driven_into_an_object_is_invalid_unless_that_pair_is_ignored(lon
     with lone_world.preserved():
         lone_world.set_fingers("open")
         with make_collision_fn(lone_world, backend=backend) as checker:
-            assert "hand~t" in checker.colliding(q)
+            assert Contact("hand", "t") in checker.colliding(q)
         with make_collision_fn(lone_world, backend=backend,
                                ignore=(("hand", "t"),)) as checker:
-            assert not any(name.startswith("hand~") for name in checker.colliding(q))
+            assert not any(c.part == "hand" for c in checker.colliding(q))
         with make_collision_fn(lone_world, backend=backend, ignore=("t",)) as checker:
-            assert not any(name.endswith("~t") for name in checker.colliding(q))
+            assert not any(c.other == "t" for c in checker.colliding(q))
 
 
 def test_a_held_object_makes_an_otherwise_valid_pose_invalid(lone_world, backend):
@@ -110,7 +111,7 @@ def test_a_held_object_makes_an_otherwise_valid_pose_invalid(lone_world, backend
     with make_collision_fn(lone_world, backend=backend) as checker:
         assert checker.is_valid(q)
         assert not checker.is_valid(q, held=held)
-        assert "t~shelf.floor" in checker.colliding(q, held=held)
+        assert Contact("t", "shelf.floor") in checker.colliding(q, held=held)
         assert checker.is_valid(q)  # the standing copy is back where it was
     with make_collision_fn(lone_world, backend=backend, held=held) as holding:
         assert not holding.is_valid(q)
@@ -150,14 +151,14 @@ def test_a_checker_follows_bodies_added_or_removed_but_obstacle_moves_only_on_sy
     with World.build(LONE) as w:
         q = _ik(w, _straight_in(0.30, 0.39, 0.06))
         with make_collision_fn(w, backend=backend) as checker:
-            assert "hand~t" in checker.colliding(q)
+            assert Contact("hand", "t") in checker.colliding(q)
             w.set_object_pose("t", w.standing_pose("t", 0.10, 0.40))
-            assert "hand~t" in checker.colliding(q)  # a snapshot of the obstacles
+            assert Contact("hand", "t") in checker.colliding(q)  # a snapshot of the obstacles
             checker.sync()
-            assert "hand~t" not in checker.colliding(q)
+            assert Contact("hand", "t") not in checker.colliding(q)
             w.remove_object("t")
             w.add_object(SceneObject("u", 0.30, 0.35, 0.0375, 0.12))
-            assert "hand~u" in checker.colliding(q)
+            assert Contact("hand", "u") in checker.colliding(q)
 
 
 def test_unknown_backend_and_negative_margin_are_refused(world):
@@ -201,7 +202,7 @@ def test_both_backends_agree_with_true_distances_on_random_configurations():
                     if truth[pair] < DEFAULT_MARGIN - MISS_TOLERANCE:
                         problems.append((name, "missed", pair, truth[pair], q.tolist()))
                 for pair in found - true_pairs:
-                    self_pair = set(pair.split("~")) <= robot_parts
+                    self_pair = set(pair) <= robot_parts
                     band = CONSERVATIVE_BAND[name, self_pair]
                     if truth.get(pair, math.inf) > DEFAULT_MARGIN + band:
                         problems.append((name, "extra", pair, truth.get(pair), q.tolist()))

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tamp.core.grasp import HeldObject
 from tamp.motion.grasps import (
     GraspOptions,
     cartesian_waypoints,
@@ -16,7 +17,7 @@ from tamp.motion.grasps import (
     world_from_grasp_frame,
 )
 from tamp.scene import Scene, SceneObject
-from tamp.sim.collision import HeldObject, make_collision_fn
+from tamp.sim.collision import make_collision_fn
 from tamp.sim.ik import IKOptions, pose_error, solve_grasp_ik, solve_ik, solve_ik_path
 from tamp.sim.world import DEFAULT_MOUNT, World
 

@@ -10,21 +10,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tamp.executor.checkers import near_neighbours
 from tamp.executor.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import (
     HandFootprint,
     grasp_backoff,
     hand_hits,
-    leaves_between_walls,
     needed_backoff,
 )
-from tamp.executor.motions import near_neighbours
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
-from tamp.task.geometry import wrap
+from tamp.task.geometry import leaves_between_walls, wrap
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")

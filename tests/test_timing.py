@@ -12,14 +12,12 @@ import math
 import numpy as np
 import pytest
 
+from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, Trajectory
 from tamp.motion import timing
 from tamp.motion.timing import (
     APPROACH_SPEED,
     CORNER_TOLERANCE,
     DEFAULT_SAMPLE_DT,
-    GRIPPER_CLOSE_S,
-    GRIPPER_OPEN_S,
-    Trajectory,
     cartesian_duration,
     cartesian_trajectory,
     concatenate,

@@ -49,6 +49,9 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[
     for key, group in sorted(groups.items()):
         ok = [r for r in group if r["success"]]
         planning = [r["planning_time_s"] for r in group if r["planning_time_s"] is not None]
+        # Records written before the executor counted its picks have no such field.
+        counted = [r for r in group if isinstance(r.get("picks"), int)]
+        picks = sum(r["picks"] for r in counted)
         out[key] = {
             "episodes": len(group),
             "success": len(ok) / len(group),
@@ -56,6 +59,9 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[
             "time": _stats([r["execution_time_s"] for r in ok
                             if r["execution_time_s"] is not None]),
             "planning": statistics.median(planning) if planning else None,
+            "picks": picks,
+            "substituted": (sum(r["picks_substituted"] for r in counted) / picks
+                            if picks else None),
         }
     return out
 
@@ -128,6 +134,17 @@ def markdown(records: list[dict[str, Any]]) -> str:
                              f"{'-' if s['planning'] is None else format(s['planning'], '.3g')}"
                              f" ({s['episodes']})")
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        if mode != "planar":
+            lines += ["", f"## Picks substituted by the executor, mode {mode}", "",
+                      "Share of the picks made that were not the task layer's first pick for "
+                      "their step (picks made in brackets).", "", head, rule]
+            for m in methods:
+                cells = []
+                for n in ns:
+                    s = summary.get((mode, m, n))
+                    cells.append("-" if s is None or s["substituted"] is None else
+                                 f"{100 * s['substituted']:.0f} % ({s['picks']})")
+                lines.append(f"| {m} | " + " | ".join(cells) + " |")
         lines += ["", f"## vfh's improvement, mode {mode} (paper: relocations 35 % / 26 %, "
                   "time 31 % / 19 %)", "",
                   "From the means above, averaged over N (as the paper states it), and paired: "
@@ -147,12 +164,15 @@ def csv_text(records: list[dict[str, Any]]) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["mode", "method", "n", "episodes", "success_rate", "relocations_mean",
-                     "relocations_std", "time_mean_s", "time_std_s", "planning_median_s"])
+                     "relocations_std", "time_mean_s", "time_std_s", "planning_median_s",
+                     "picks", "picks_substituted_share"])
     for (mode, method, n), s in summarize(records).items():
         rel, tim = s["relocations"] or ("", ""), s["time"] or ("", "")
         writer.writerow([mode, method, n, s["episodes"], f"{s['success']:.4f}",
                          *(f"{v:.4f}" if v != "" else "" for v in (*rel, *tim)),
-                         "" if s["planning"] is None else f"{s['planning']:.4f}"])
+                         "" if s["planning"] is None else f"{s['planning']:.4f}",
+                         s["picks"],
+                         "" if s["substituted"] is None else f"{s['substituted']:.4f}"])
     return buffer.getvalue()
 
 

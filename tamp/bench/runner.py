@@ -232,10 +232,12 @@ def _run(job: Job) -> dict[str, Any]:
         from tamp.task.methods import plan
 
         result = plan(scene, job.method)
+        relocations = None if result.relocations is None else len(result.relocations)
         return {"success": result.feasible, "failure_reason": result.reason,
-                "relocations": None if result.relocations is None else len(result.relocations),
+                "relocations": relocations,
                 "execution_time_s": None,
-                "planning_time_s": round(result.planning_time_ms / 1e3, 6), "disturbed": 0}
+                "planning_time_s": round(result.planning_time_ms / 1e3, 6), "disturbed": 0,
+                **pick_fields(0 if relocations is None else relocations + 1, 0, {})}
     from dataclasses import replace
 
     from tamp.executor.episode import EpisodeOptions, run_episode
@@ -249,7 +251,22 @@ def _run(job: Job) -> dict[str, Any]:
             "planning_time_s": round(episode.planning_time_s, 4),
             "disturbed": len(episode.disturbed),
             "disturbed_detail": [f"{d.object}:{d.moved_m:.3f}m/{d.tilted_deg:.1f}deg"
-                                 for d in episode.disturbed]}
+                                 for d in episode.disturbed],
+            **pick_fields(episode.picks, episode.picks_substituted, episode.recovery_counts)}
+
+
+def pick_fields(picks: int, substituted: int, recoveries: dict[str, int]) -> dict[str, int]:
+    """The record's columns of who chose each move: picks, substitutions, recoveries.
+
+    ``recoveries`` is the total; one ``recovery_<kind>`` column per kind of
+    :class:`~tamp.executor.actions.RecoveryKind`, zero where none happened.
+    """
+    from tamp.executor.actions import RecoveryKind
+
+    per_kind = {f"recovery_{kind.value}": int(recoveries.get(kind.value, 0))
+                for kind in RecoveryKind}
+    return {"picks": picks, "picks_substituted": substituted,
+            "recoveries": sum(per_kind.values()), **per_kind}
 
 
 def read_records(path: Path) -> list[dict[str, Any]]:

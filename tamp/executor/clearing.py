@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.executor.hand import HandFootprint, leaves_between_walls, needed_backoff
+from tamp.executor.hand import HandFootprint, needed_backoff
 from tamp.scene import Scene
-from tamp.task.geometry import wrap
+from tamp.task.geometry import leaves_between_walls, wrap
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
 
@@ -63,9 +63,14 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, fp: HandFootprint,
     for i, obj in enumerate(scene.objects):
         phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
         avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
-        candidates = np.array([phi for phi in phi0 + offsets if math.sin(phi) < 0.0
-                               and (not walls or leaves_between_walls(scene, obj.id, phi))
-                               and not np.any(np.abs(wrap(phi - avoid)) < EXCLUDED_HALF_WIDTH)])
+        around = phi0 + offsets
+        keep = np.sin(around) < 0.0
+        if walls:
+            keep &= leaves_between_walls(scene, obj.id, around)
+        if avoid.size:
+            near = np.abs(wrap(around[:, None] - avoid[None, :])) < EXCLUDED_HALF_WIDTH
+            keep &= ~near.any(axis=1)
+        candidates = around[keep]
         row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
         if candidates.size:
             hit = needed_backoff(scene, obj.id, candidates, fp) > fp.max_backoff

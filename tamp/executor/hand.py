@@ -159,21 +159,3 @@ def grasp_backoff(scene: Scene, object_id: str, phi: float,
     fp = footprint or HandFootprint()
     needed = needed_backoff(scene, object_id, [phi], fp)[:, 0]
     return float(needed[needed <= fp.max_backoff].max(initial=0.0))
-
-
-def leaves_between_walls(scene: Scene, object_id: str, phi: float) -> bool:
-    """Whether the corridor along ``phi`` reaches the front plane clear of the side walls.
-
-    The rule of DESIGN.md (point 6), with corridor half-width r_o + r_s + r_g of the scene.
-    """
-    obj = scene.object(object_id)
-    c = obj.radius + scene.safety_margin + scene.robot.gripper_radius
-    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
-    if sin_phi >= 0.0:
-        return False
-    x_exit = obj.x + obj.y * cos_phi / -sin_phi
-    if cos_phi < 0.0:
-        return x_exit >= c
-    if cos_phi > 0.0:
-        return x_exit <= scene.shelf.width - c
-    return True

@@ -1,4 +1,7 @@
-"""Where a relocated obstacle goes when the staging area is full: free space inside the shelf.
+"""Where a relocated obstacle goes: a staging slot, or free space inside the shelf.
+
+:class:`PutDownSites` is the order in which sites are tried: the free staging slots first, then,
+only once none of them took the object, spots inside the shelf (:func:`shelf_spots`).
 
 A spot inside the shelf is acceptable for object o when, with o standing there,
 
@@ -17,18 +20,86 @@ first, so a put-down stays out of the target's way even when the plan changes la
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.executor.hand import hand_hits_along, leaves_between_walls
+from tamp.executor.hand import hand_hits_along
 from tamp.scene import Scene, SceneError, SceneObject
-from tamp.task.geometry import Layout, free_intervals, wrap
+from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
 from tamp.task.plan import Plan
 
 #: Spacing of the candidate grid (m).
 GRID_STEP = 0.02
+
+
+@dataclass(frozen=True)
+class PutDownSite:
+    """Where a held obstacle is put down, and how the hand gets there.
+
+    Attributes
+    ----------
+    x, y : float
+        Object centre at the site (m, world frame).
+    phi : float
+        World direction (rad) the object would be pulled out along from there: the hand
+        axis points along ``-phi`` at the release, and withdraws along ``phi``.
+    in_shelf : bool
+        ``False``: a staging-table slot, reached from above and lowered onto. ``True``: a spot
+        inside the shelf, reached the way a pick leaves: carried in straight along ``-phi`` at
+        the retreat height, then lowered.
+    """
+
+    x: float
+    y: float
+    phi: float
+    in_shelf: bool = False
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        return (self.x, self.y)
+
+    @classmethod
+    def staging_slot(cls, slot: tuple[float, float], base_xy: tuple[float, float]
+                     ) -> PutDownSite:
+        """A staging slot, the hand coming from the robot base's side."""
+        return cls(slot[0], slot[1], math.atan2(base_xy[1] - slot[1], base_xy[0] - slot[0]))
+
+
+@dataclass(frozen=True)
+class PutDownSites:
+    """The sites tried for one obstacle, best first; iterating computes them lazily.
+
+    The free staging slots come first, in their order; the spots inside the shelf
+    (:func:`shelf_spots`, which costs task-layer plans) are computed only when iteration gets
+    past the slots.
+
+    Attributes
+    ----------
+    scene : Scene
+        The scene as observed before the pick.
+    object_id : str
+    slots : tuple[tuple[float, float], ...]
+        Free staging slots (world xy, m).
+    method : callable
+        The task layer's planner, ``Scene -> Plan``.
+    shelf_limit : int
+        Most spots inside the shelf.
+    """
+
+    scene: Scene
+    object_id: str
+    slots: Sequence[tuple[float, float]]
+    method: Callable[[Scene], Plan]
+    shelf_limit: int
+
+    def __iter__(self) -> Iterator[PutDownSite]:
+        for slot in self.slots:
+            yield PutDownSite.staging_slot(slot, self.scene.robot.base)
+        for spot in shelf_spots(self.scene, self.object_id, self.method,
+                                limit=self.shelf_limit):
+            yield PutDownSite(spot.x, spot.y, spot.phi, in_shelf=True)
 
 
 @dataclass(frozen=True)
@@ -128,13 +199,12 @@ def _put_down_direction(scene: Scene, object_id: str) -> tuple[float, int] | Non
     layout = Layout.from_scene(scene)
     i = layout.index(object_id)
     free = free_intervals(layout, i, layout.all_present())
-    thetas, phis = [], []
-    for lo, hi in free.tolist():
-        for theta in np.arange(math.ceil(math.degrees(lo)), math.degrees(hi) + 1e-9, 1.0):
-            phi = float(wrap(layout.phi0[i] + math.radians(theta)))
-            if leaves_between_walls(scene, object_id, phi):
-                thetas.append(float(theta))
-                phis.append(phi)
+    grid = [np.arange(math.ceil(math.degrees(lo)), math.degrees(hi) + 1e-9, 1.0)
+            for lo, hi in free.tolist()]
+    all_thetas = np.concatenate(grid) if grid else np.zeros(0)
+    all_phis = wrap(layout.phi0[i] + np.radians(all_thetas))
+    keep = leaves_between_walls(scene, object_id, all_phis)
+    thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None
     hits = hand_hits_along(scene, object_id, phis)

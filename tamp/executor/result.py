@@ -2,37 +2,21 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import asdict, dataclass
 from typing import Any
 
-
-@dataclass(frozen=True)
-class Recovery:
-    """One recovery the executor performed.
-
-    Attributes
-    ----------
-    kind : str
-        ``ik_direction`` (IK failed; another direction tried), ``planner_budget`` (planning
-        failed; retried with a bigger budget), ``other_object`` (gave up on this pick for now and
-        took another candidate), ``approach_blocked`` (the hand would hit an object on the way
-        in or at the grasp; the pick that frees it is made first), ``reach_blocked`` (every
-        direction the hand clears is out of the arm's reach; a pick that frees another is
-        made first), ``shelf_placement`` (no staging slot; put down inside the shelf).
-    detail : str
-        Human-readable specifics.
-    """
-
-    kind: str
-    detail: str
+from tamp.executor.actions import ActionKind, EpisodeFailure, Recovery, RecoveryKind
 
 
 @dataclass(frozen=True)
 class Step:
-    """One pick executed (or attempted) in an episode.
+    """One action executed in an episode.
 
     Attributes
     ----------
+    kind : ActionKind
+        ``pick`` (the only kind so far).
     object : str
     is_target : bool
     approach_deg : float
@@ -50,8 +34,11 @@ class Step:
     placed_in : str | None
         ``staging`` (the staging table) or ``shelf`` (a free spot inside the shelf).
     recoveries : tuple[Recovery, ...]
+    planned_object : str | None
+        The task layer's first pick in the plan this step was chosen from.
     """
 
+    kind: ActionKind
     object: str
     is_target: bool
     approach_deg: float
@@ -62,6 +49,12 @@ class Step:
     placed_at: tuple[float, float] | None
     placed_in: str | None = None
     recoveries: tuple[Recovery, ...] = ()
+    planned_object: str | None = None
+
+    @property
+    def substituted(self) -> bool:
+        """A pick the executor made that was not the task layer's first pick for the step."""
+        return self.kind == ActionKind.PICK and self.object != self.planned_object
 
 
 @dataclass(frozen=True)
@@ -75,7 +68,10 @@ class Disturbance:
 
 @dataclass(frozen=True)
 class EpisodeResult:
-    """The outcome of one episode (``tamp run --json`` prints :meth:`to_json_dict`)."""
+    """The outcome of one episode (``tamp run --json`` prints :meth:`to_json_dict`).
+
+    ``failure`` is ``None`` on success; ``failure_reason`` is its readable form.
+    """
 
     scene: str
     method: str
@@ -83,7 +79,7 @@ class EpisodeResult:
     seed: int
     mode: str
     success: bool
-    failure_reason: str | None
+    failure: EpisodeFailure | None
     relocations: tuple[str, ...]
     steps: tuple[Step, ...]
     execution_time_s: float
@@ -97,8 +93,28 @@ class EpisodeResult:
         return {s.object: s.placed_at for s in self.steps if s.placed_at is not None}
 
     @property
+    def failure_reason(self) -> str | None:
+        return None if self.failure is None else str(self.failure)
+
+    @property
     def recoveries(self) -> tuple[Recovery, ...]:
         return tuple(r for s in self.steps for r in s.recoveries)
+
+    @property
+    def picks(self) -> int:
+        """Grasps made, the target's included."""
+        return sum(s.kind == ActionKind.PICK for s in self.steps)
+
+    @property
+    def picks_substituted(self) -> int:
+        """Picks that were not the task layer's first pick for their step."""
+        return sum(s.substituted for s in self.steps)
+
+    @property
+    def recovery_counts(self) -> dict[str, int]:
+        """Recoveries per kind, every kind listed (zero included), in the enum's order."""
+        counts = Counter(r.kind for r in self.recoveries)
+        return {kind.value: counts.get(kind, 0) for kind in RecoveryKind}
 
     def to_json_dict(self) -> dict[str, Any]:
         return {
@@ -109,6 +125,10 @@ class EpisodeResult:
             "mode": self.mode,
             "success": self.success,
             "failure_reason": self.failure_reason,
+            "failure": None if self.failure is None else self.failure.to_json_dict(),
+            "picks": self.picks,
+            "picks_substituted": self.picks_substituted,
+            "recoveries": self.recovery_counts,
             "relocations": list(self.relocations),
             "initial_plan": list(self.initial_plan),
             "placements": {k: [round(v[0], 4), round(v[1], 4)] for k, v in
@@ -118,13 +138,14 @@ class EpisodeResult:
             "disturbed": [asdict(d) for d in self.disturbed],
             "events_applied": list(self.events_applied),
             "steps": [
-                {"object": s.object, "target": s.is_target,
+                {"kind": s.kind.value, "object": s.object, "target": s.is_target,
+                 "planned_object": s.planned_object,
                  "direction_deg": round(s.approach_deg, 3),
                  "planned_deg": round(s.planned_deg, 3), "planner": s.planner,
                  "plan_time_s": round(s.plan_time_s, 4), "duration_s": round(s.duration_s, 3),
                  "placed_at": None if s.placed_at is None else [round(v, 4) for v in s.placed_at],
                  "placed_in": s.placed_in,
-                 "recoveries": [asdict(r) for r in s.recoveries]}
+                 "recoveries": [r.to_json_dict() for r in s.recoveries]}
                 for s in self.steps
             ],
         }

@@ -44,9 +44,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tamp.core.grasp import GraspPoses
 from tamp.scene import Scene
 
-__all__ = ["GraspOptions", "GraspPoses", "cartesian_waypoints", "grasp_poses",
+__all__ = ["GraspOptions", "cartesian_waypoints", "grasp_poses",
            "world_from_grasp_frame"]
 
 
@@ -94,41 +95,6 @@ class GraspOptions:
                      "max_backoff"):
             if getattr(self, name) < 0.0:
                 raise ValueError(f"{name} must not be negative")
-
-
-@dataclass(frozen=True, eq=False)
-class GraspPoses:
-    """The three grasp-frame poses of one side grasp (4x4 ``world_from_grasp_frame``, m).
-
-    Attributes
-    ----------
-    pre_grasp, grasp, retreat : ndarray, shape (4, 4)
-        Read-only.
-    phi : float
-        World pull-out direction (rad).
-    world_from_object : ndarray, shape (4, 4)
-        The object's frame (upright, centre at mid-height) at the grasp.
-    backoff : float
-        How far the grasp frame stops short of the object's axis, along u (m); 0 unless the
-        object stands near the back wall.
-    """
-
-    pre_grasp: NDArray[np.float64]
-    grasp: NDArray[np.float64]
-    retreat: NDArray[np.float64]
-    phi: float
-    world_from_object: NDArray[np.float64]
-    backoff: float = 0.0
-
-    @property
-    def grasp_from_object(self) -> NDArray[np.float64]:
-        """Where the held object sits in the grasp frame (4x4)."""
-        return np.linalg.inv(self.grasp) @ self.world_from_object
-
-    @property
-    def pull_out_direction(self) -> NDArray[np.float64]:
-        """Unit vector u (world) the object leaves along."""
-        return np.array([math.cos(self.phi), math.sin(self.phi), 0.0])
 
 
 def world_from_grasp_frame(position: ArrayLike, phi: float) -> NDArray[np.float64]:

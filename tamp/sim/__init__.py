@@ -7,23 +7,20 @@ Only this package (and :mod:`tamp.robots`) imports pybullet, always quietly thro
 from tamp.sim.collision import (
     DEFAULT_MARGIN,
     CollisionChecker,
-    HeldObject,
     make_collision_fn,
     reference_colliding,
 )
 from tamp.sim.ik import GraspIK, IKOptions, IKResult, solve_grasp_ik, solve_ik, solve_ik_path
 from tamp.sim.snapshot import WorldSnapshot, restore, take
-from tamp.sim.world import DEFAULT_MOUNT, Pose, RobotMount, StagingArea, World
+from tamp.sim.world import DEFAULT_MOUNT, RobotMount, StagingArea, World
 
 __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_MOUNT",
     "CollisionChecker",
     "GraspIK",
-    "HeldObject",
     "IKOptions",
     "IKResult",
-    "Pose",
     "RobotMount",
     "StagingArea",
     "World",

@@ -23,9 +23,10 @@ Names
 Robot parts are named by link, except that the hand link and every link below it (the
 fingers) are one part, ``hand``: the grasp frame's parent link and its descendants. Static
 bodies keep their world names (``shelf.ceiling``, ``staging.table``) and objects their ids.
-:meth:`~CollisionChecker.colliding` reports pairs as ``"<robot part>~<other>"``, e.g.
-``"link_4~shelf.ceiling"``, ``"hand~o3"``, ``"link_2~hand"``; a held object's pairs are
-``"o3~shelf.floor"`` or ``"link_3~o3"``.
+:meth:`~CollisionChecker.colliding` reports pairs as :class:`~tamp.core.contact.Contact` values
+``Contact(part, other)``, e.g. ``Contact("link_4", "shelf.ceiling")``, ``Contact("hand", "o3")``,
+``Contact("link_2", "hand")``; a held object's pairs are ``Contact("o3", "shelf.floor")`` or
+``Contact("link_3", "o3")``. ``str(contact)`` reads ``"hand~o3"``.
 
 The margin
 ----------
@@ -60,12 +61,14 @@ import itertools
 import logging
 import weakref
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from tamp.core.contact import Contact
+from tamp.core.grasp import HeldObject
 from tamp.sim.quiet import quiet_c_output
 from tamp.sim.world import World
 
@@ -91,41 +94,6 @@ DEFAULT_BACKEND = "pybullet"
 HAND = "hand"
 
 
-@dataclass(frozen=True)
-class HeldObject:
-    """An object rigidly held in the hand.
-
-    Attributes
-    ----------
-    object_id : str
-        The world object's id.
-    grasp_from_object : tuple of tuples
-        4x4 transform from the object's frame to the grasp frame (m); pass any 4x4 array.
-    """
-
-    object_id: str
-    grasp_from_object: tuple[tuple[float, ...], ...] = field(
-        default=((1.0, 0, 0, 0), (0, 1.0, 0, 0), (0, 0, 1.0, 0), (0, 0, 0, 1.0)))
-
-    def __post_init__(self) -> None:
-        m = np.asarray(self.grasp_from_object, dtype=float)
-        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
-            raise ValueError(f"grasp_from_object must be a finite 4x4 transform, got {m.shape}")
-        object.__setattr__(self, "grasp_from_object", tuple(tuple(row) for row in m.tolist()))
-
-    @property
-    def matrix(self) -> NDArray[np.float64]:
-        """``grasp_from_object`` as a fresh 4x4 array."""
-        return np.array(self.grasp_from_object)
-
-    @classmethod
-    def from_world(cls, world: World, object_id: str) -> HeldObject:
-        """Hold an object where it is now relative to the grasp frame of the arm as it is now."""
-        world_from_grasp = world.link_pose(world.robot.grasp_frame_link)
-        return cls(object_id, np.linalg.inv(world_from_grasp) @ world.object_pose(
-            object_id).matrix())
-
-
 class CollisionChecker(Protocol):
     """What :func:`make_collision_fn` returns (both backends)."""
 
@@ -136,7 +104,7 @@ class CollisionChecker(Protocol):
         """True if the arm at q (rad) keeps ``margin`` from everything checked."""
         ...
 
-    def colliding(self, q: ArrayLike, held: HeldObject | None = None) -> set[str]:
+    def colliding(self, q: ArrayLike, held: HeldObject | None = None) -> set[Contact]:
         """Names of the pairs closer than ``margin`` at q (empty when valid)."""
         ...
 
@@ -315,7 +283,7 @@ def _disconnect(p, client: int) -> None:
 
 def reference_distances(world: World, q: ArrayLike, *, horizon: float = 0.02,
                         margin: float = DEFAULT_MARGIN, held: HeldObject | None = None,
-                        ignore: Iterable[str | tuple[str, str]] = ()) -> dict[str, float]:
+                        ignore: Iterable[str | tuple[str, str]] = ()) -> dict[Contact, float]:
     """True distances (m) of the checked pairs closer than ``horizon`` at q.
 
     A slow (about a millisecond) but independent method: ``getClosestPoints`` on the world
@@ -328,9 +296,9 @@ def reference_distances(world: World, q: ArrayLike, *, horizon: float = 0.02,
     p, cid = world.p, world.client
     setup = collision_setup(world, margin, ignore)
     robot = world.robot_id
-    out: dict[str, float] = {}
+    out: dict[Contact, float] = {}
 
-    def record(name: str, points) -> None:
+    def record(name: Contact, points) -> None:
         for point in points:
             out[name] = min(point[8], out.get(name, np.inf))
 
@@ -347,28 +315,28 @@ def reference_distances(world: World, q: ArrayLike, *, horizon: float = 0.02,
         # collision pass; getClosestPoints would measure the previous configuration
         p.performCollisionDetection(physicsClientId=cid)
         for a, b in setup.self_pairs:
-            record(f"{setup.part_of_link[a]}~{setup.part_of_link[b]}",
+            record(Contact(setup.part_of_link[a], setup.part_of_link[b]),
                    p.getClosestPoints(robot, robot, horizon, linkIndexA=a, linkIndexB=b,
                                       physicsClientId=cid))
         if held_body is not None:
             for point in p.getClosestPoints(robot, held_body, horizon, physicsClientId=cid):
                 part = setup.part_of_link[point[3]]
                 if part != HAND and setup.checks(part, held.object_id):
-                    record(f"{part}~{held.object_id}", (point,))
+                    record(Contact(part, held.object_id), (point,))
         for name, body in bodies.items():
             for point in p.getClosestPoints(robot, body, horizon, physicsClientId=cid):
                 part = setup.part_of_link[point[3]]
                 if setup.checks(part, name):
-                    record(f"{part}~{name}", (point,))
+                    record(Contact(part, name), (point,))
             if held_body is not None and setup.checks(held.object_id, name):
-                record(f"{held.object_id}~{name}",
+                record(Contact(held.object_id, name),
                        p.getClosestPoints(held_body, body, horizon, physicsClientId=cid))
     return out
 
 
 def reference_colliding(world: World, q: ArrayLike, *, margin: float = DEFAULT_MARGIN,
                         held: HeldObject | None = None,
-                        ignore: Iterable[str | tuple[str, str]] = ()) -> set[str]:
+                        ignore: Iterable[str | tuple[str, str]] = ()) -> set[Contact]:
     """The pairs closer than ``margin`` at q by :func:`reference_distances` (true geometry)."""
     distances = reference_distances(world, q, horizon=margin, margin=margin, held=held,
                                     ignore=ignore)
@@ -408,7 +376,7 @@ def make_collision_fn(world: World, *, margin: float = DEFAULT_MARGIN,
     Returns
     -------
     CollisionChecker
-        Has ``is_valid(q, held=None) -> bool``, ``colliding(q, held=None) -> set[str]``,
+        Has ``is_valid(q, held=None) -> bool``, ``colliding(q, held=None) -> set[Contact]``,
         ``sync()`` and ``close()``; it is also a context manager.
 
     Raises

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.motion.timing import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, Trajectory
+from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, Trajectory
 from tamp.sim.world import World
 
 #: A frame hook is called with the world and the simulated time (s) as the robot moves.

@@ -23,9 +23,11 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tamp.sim.collision import HAND, HeldObject, PrivateClientChecker, collision_setup
+from tamp.core.contact import Contact
+from tamp.core.grasp import HeldObject
+from tamp.core.pose import pose_matrix
+from tamp.sim.collision import HAND, PrivateClientChecker, collision_setup
 from tamp.sim.quiet import quiet_c_output
-from tamp.sim.world import pose_matrix
 
 __all__ = ["FclChecker"]
 
@@ -199,11 +201,11 @@ class FclChecker(PrivateClientChecker):
                                 fcl.DistanceResult())
         return distance < self.margin
 
-    def _pairs(self, q: ArrayLike, held: HeldObject | None, first: bool) -> set[str]:
+    def _pairs(self, q: ArrayLike, held: HeldObject | None, first: bool) -> set[Contact]:
         held = held if held is not None else self.default_held
         self._place(q, held)
         setup = self.setup
-        out: set[str] = set()
+        out: set[Contact] = set()
         held_id = self._current_held
         # robot (and held object) against the obstacles
         data = fcl.CollisionData(request=self._request)
@@ -228,10 +230,10 @@ class FclChecker(PrivateClientChecker):
                 a_part, a_obj = self._held_parts[a_info]
                 label = a_info
             b_part, b_obj = self._obstacles[name]
-            if label + "~" + name in out:
+            if Contact(label, name) in out:
                 continue
             if self._exact_close(a_part, a_obj, b_part, b_obj):
-                out.add(f"{label}~{name}")
+                out.add(Contact(label, name))
                 if first:
                     return out
         # self-collision, and the held object against the arm
@@ -246,7 +248,7 @@ class FclChecker(PrivateClientChecker):
                     (la, pa), (lb, pb) = (lb, pb), (la, pa)
                 if (la, lb) not in self._self_pairs:
                     continue
-                label = f"{pa.name}~{pb.name}"
+                label = Contact(pa.name, pb.name)
                 if label in out:
                     continue
                 if self._exact_close(pa, self._link_object(pa), pb, self._link_object(pb)):
@@ -258,7 +260,7 @@ class FclChecker(PrivateClientChecker):
                     (_, part), held_name = b_info, a_info
                 if part.name == HAND or not setup.checks(part.name, held_name):
                     continue
-                label = f"{part.name}~{held_name}"
+                label = Contact(part.name, held_name)
                 if label in out:
                     continue
                 h_part, h_obj = self._held_parts[held_name]
@@ -275,6 +277,6 @@ class FclChecker(PrivateClientChecker):
         """True if the arm at q (rad) keeps ``margin`` from everything checked."""
         return not self._pairs(q, held, first=True)
 
-    def colliding(self, q: ArrayLike, held: HeldObject | None = None) -> set[str]:
-        """Names ``"<part>~<other>"`` of the pairs closer than ``margin`` at q."""
+    def colliding(self, q: ArrayLike, held: HeldObject | None = None) -> set[Contact]:
+        """The pairs closer than ``margin`` at q."""
         return self._pairs(q, held, first=False)

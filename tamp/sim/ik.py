@@ -37,9 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tamp.motion.grasps import GraspPoses
-from tamp.sim.collision import CollisionChecker, HeldObject
-from tamp.sim.world import World, matrix_to_quaternion
+from tamp.core.grasp import GraspPoses, HeldObject
+from tamp.core.pose import matrix_to_quaternion
+from tamp.sim.collision import CollisionChecker
+from tamp.sim.world import World
 
 __all__ = ["GraspIK", "IKOptions", "IKResult", "nearest_equivalent", "pose_error",
            "solve_grasp_ik", "solve_ik", "solve_ik_path"]

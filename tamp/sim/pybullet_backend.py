@@ -60,15 +60,17 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tamp.core.contact import Contact
+from tamp.core.grasp import HeldObject
+from tamp.core.pose import matrix_to_quaternion, pose_matrix
 from tamp.sim.collision import (
     HAND,
     CollisionSetup,
-    HeldObject,
     PrivateClientChecker,
     collision_setup,
 )
 from tamp.sim.quiet import quiet_c_output
-from tamp.sim.world import World, matrix_to_quaternion, pose_matrix
+from tamp.sim.world import World
 
 __all__ = ["PybulletChecker", "inflated_urdf", "rigid_urdf"]
 
@@ -502,7 +504,7 @@ class PybulletChecker(PrivateClientChecker):
             name = next(k for k in self.world.object_ids if self.world.object_body(k) == body)
             import trimesh
 
-            mesh = trimesh.load(self.world._mesh_path(self.world.object_spec(name)),
+            mesh = trimesh.load(self.world.mesh_path(self.world.object_spec(name)),
                                 force="mesh")
             shape = p.createCollisionShape(p.GEOM_MESH, vertices=np.asarray(
                 mesh.vertices, dtype=float).tolist(), physicsClientId=self.client)
@@ -626,8 +628,8 @@ class PybulletChecker(PrivateClientChecker):
         return all(c[8] >= (both if c[1] in inflated and c[2] in inflated else 0.0)
                    for c in contacts)
 
-    def colliding(self, q: ArrayLike, held: HeldObject | None = None) -> set[str]:
-        """Names ``"<part>~<other>"`` of the pairs closer than ``margin`` at q."""
+    def colliding(self, q: ArrayLike, held: HeldObject | None = None) -> set[Contact]:
+        """The pairs closer than ``margin`` at q."""
         out = set()
         contacts = self._contacts(q, held)  # first: it may rebuild the tables below
         part, names, robot = self._part, self._names, self.robot
@@ -644,7 +646,7 @@ class PybulletChecker(PrivateClientChecker):
                 a, b = part[c[4]], names[c[1]]
             else:
                 a, b = names[c[1]], names[c[2]]
-            out.add(f"{a}~{b}")
+            out.add(Contact(a, b))
         return out
 
     def link_pose(self, q: ArrayLike, link: str) -> NDArray[np.float64]:

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tamp.core.pose import Pose
 from tamp.scene import SceneObject
-from tamp.sim.world import Pose, World
+from tamp.sim.world import World
 
-__all__ = ["ObjectState", "WorldSnapshot", "restore", "take"]
+__all__ = ["ObjectState", "WorldSnapshot", "copy_state", "restore", "take"]
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,7 @@ def take(world: World) -> WorldSnapshot:
                                                tuple(linear), tuple(angular))))
     attachments = tuple(
         (object_id, tuple(tuple(row) for row in matrix.tolist()),
-         world._attachments[object_id][1] is not None)
+         object_id in world.constrained)
         for object_id, matrix in world.attachments.items())
     return WorldSnapshot(joint_positions=tuple(s[0] for s in states),
                          joint_velocities=tuple(s[1] for s in states), joints=joints,
@@ -156,7 +157,8 @@ def restore(world: World, snap: WorldSnapshot) -> None:
     """
     p, cid = world.p, world.client
     recorded = dict(snap.objects)
-    held_now = {k: (v[0], v[1] is not None) for k, v in world._attachments.items()}
+    constrained = world.constrained
+    held_now = {k: (m, k in constrained) for k, m in world.attachments.items()}
     held_then = {k: (np.array(m), c) for k, m, c in snap.attachments}
     same_attachments = held_now.keys() == held_then.keys() and all(
         np.array_equal(held_now[k][0], held_then[k][0]) and held_now[k][1] == held_then[k][1]
@@ -170,10 +172,7 @@ def restore(world: World, snap: WorldSnapshot) -> None:
     for object_id, state in snap.objects:
         if object_id not in world.object_ids:
             world.add_object(state.spec)
-    if world.object_ids != snap.object_ids:
-        # keep the recorded order, which observe_scene and the checkers follow
-        world._objects = {k: world._objects[k] for k in snap.object_ids}
-        world.revision += 1
+    world.reorder_objects(snap.object_ids)
     p.resetJointStatesMultiDof(world.robot_id, list(snap.joints),
                                [[v] for v in snap.joint_positions],
                                [[v] for v in snap.joint_velocities], physicsClientId=cid)
@@ -189,3 +188,12 @@ def restore(world: World, snap: WorldSnapshot) -> None:
     if not same_attachments:
         for object_id, matrix, constraint in snap.attachments:
             world.attach(object_id, np.array(matrix), constraint=constraint)
+
+
+def copy_state(source: World, target: World) -> None:
+    """Bring ``target`` to ``source``'s state: robot joints, objects, poses, attachments.
+
+    Both worlds must have been built alike (:meth:`World.twin`): the robot's joints are matched
+    by index. ``source`` is only read.
+    """
+    restore(target, take(source))

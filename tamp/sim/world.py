@@ -45,11 +45,11 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tamp.core.pose import Pose, pose_matrix, yaw_quaternion
 from tamp.robots import RobotConfig, get_robot
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.sim.quiet import import_pybullet, quiet_c_output
@@ -84,70 +84,6 @@ _SHELF_RGBA = (0.80, 0.72, 0.60, 0.35)
 _TABLE_RGBA = (0.55, 0.45, 0.35, 1.0)
 _OBJECT_RGBA = (0.85, 0.20, 0.20, 1.0)
 _TARGET_RGBA = (0.15, 0.70, 0.25, 1.0)
-
-
-class Pose(NamedTuple):
-    """A rigid pose as pybullet holds it.
-
-    Attributes
-    ----------
-    position : tuple[float, float, float]
-        World position (m).
-    orientation : tuple[float, float, float, float]
-        Unit quaternion (x, y, z, w).
-    """
-
-    position: tuple[float, float, float]
-    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
-
-    def matrix(self) -> NDArray[np.float64]:
-        """The 4x4 homogeneous transform ``world_from_frame``."""
-        return pose_matrix(self.position, self.orientation)
-
-    @classmethod
-    def from_matrix(cls, world_from_frame: ArrayLike) -> Pose:
-        """The pose of a 4x4 homogeneous transform."""
-        m = np.asarray(world_from_frame, dtype=float)
-        return cls(tuple(float(v) for v in m[:3, 3]),  # type: ignore[arg-type]
-                   matrix_to_quaternion(m[:3, :3]))
-
-
-def pose_matrix(position: Sequence[float], quaternion: Sequence[float]) -> NDArray[np.float64]:
-    """4x4 transform from a position (m) and a unit quaternion (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in quaternion)
-    out = np.eye(4)
-    out[:3, :3] = (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
-        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
-        (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
-    )
-    out[:3, 3] = position
-    return out
-
-
-def matrix_to_quaternion(rotation: ArrayLike) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a 3x3 rotation matrix (Shepperd's method)."""
-    m = np.asarray(rotation, dtype=float)
-    trace = m[0, 0] + m[1, 1] + m[2, 2]
-    if trace > 0.0:
-        s = 2.0 * math.sqrt(1.0 + trace)
-        q = (( m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, s / 4)
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = (s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s)
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = ((m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = ((m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4, (m[1, 0] - m[0, 1]) / s)
-    norm = math.sqrt(sum(v * v for v in q))
-    return tuple(float(v) / norm for v in q)  # type: ignore[return-value]
-
-
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """Quaternion (x, y, z, w) of a rotation by ``yaw`` (rad) about world z."""
-    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
 
 
 @dataclass(frozen=True)
@@ -343,6 +279,16 @@ class World:
             raise
         return world
 
+    def twin(self) -> World:
+        """A second, headless world built as this one was: the same robot, mount, staging area,
+        object mass and mesh folder, from the same scene.
+
+        Planners work on such a twin (the *planning world*), brought to this world's state by
+        :func:`tamp.sim.snapshot.copy_state`, so that nothing they do reaches this one.
+        """
+        return World.build(self.scene, self.robot, mount=self.mount, staging=self.staging,
+                           object_mass=self._object_mass, scene_dir=self.scene_dir)
+
     def _box(self, name: str, lower: Sequence[float], upper: Sequence[float],
              rgba: Sequence[float]) -> int:
         p, cid = self.p, self.client
@@ -404,7 +350,8 @@ class World:
 
     # -- objects --------------------------------------------------------------------------------
 
-    def _mesh_path(self, spec: SceneObject) -> Path:
+    def mesh_path(self, spec: SceneObject) -> Path:
+        """Where a mesh object's file is: relative paths resolve against ``scene_dir``."""
         path = Path(str(spec.mesh)).expanduser()
         if not path.is_absolute() and self.scene_dir is not None:
             path = self.scene_dir / path
@@ -453,7 +400,7 @@ class World:
         elif spec.shape == "mesh":
             import trimesh
 
-            path = self._mesh_path(spec)
+            path = self.mesh_path(spec)
             try:
                 mesh = trimesh.load(path, force="mesh")
             except Exception as exc:  # trimesh raises many types for unreadable files
@@ -489,6 +436,17 @@ class World:
             self.detach(object_id)
         self.p.removeBody(entry.body, physicsClientId=self.client)
         self.revision += 1
+
+    def reorder_objects(self, order: Sequence[str]) -> None:
+        """Put the objects in ``order`` (a permutation of :attr:`object_ids`).
+
+        The order is the one :meth:`observe_scene` and the collision checkers follow.
+        """
+        if sorted(order) != sorted(self._objects):
+            raise ValueError(f"not a permutation of the objects: {list(order)}")
+        if tuple(order) != tuple(self._objects):
+            self._objects = {k: self._objects[k] for k in order}
+            self.revision += 1
 
     @property
     def object_ids(self) -> tuple[str, ...]:
@@ -555,6 +513,11 @@ class World:
     def attachments(self) -> dict[str, NDArray[np.float64]]:
         """Held objects: id to the 4x4 ``grasp_from_object`` transform (copies)."""
         return {k: v[0].copy() for k, v in self._attachments.items()}
+
+    @property
+    def constrained(self) -> frozenset[str]:
+        """Held objects that hang on a physics constraint (rather than being carried)."""
+        return frozenset(k for k, v in self._attachments.items() if v[1] is not None)
 
     def attach(self, object_id: str, grasp_from_object: ArrayLike | None = None, *,
                constraint: bool = True) -> None:

@@ -205,6 +205,22 @@ def wall_window(layout: Layout, i: int) -> tuple[float, float]:
                         base_bearing(layout, i))
 
 
+def leaves_between_walls(scene: Scene, object_id: str, phi: np.ndarray | float
+                         ) -> np.ndarray | bool:
+    """Whether object ``object_id`` pulled out along world direction(s) ``phi`` (rad) clears the
+    side walls: the rule of :func:`wall_window`, with the scene's corridor half-width
+    ``c = r + r_s + r_g``.
+
+    Returns a bool for a scalar ``phi``, a boolean array otherwise.
+    """
+    obj = scene.object(object_id)
+    c = obj.radius + scene.safety_margin + scene.robot.gripper_radius
+    lo, hi = _wall_window(obj.x, obj.y, c, scene.shelf.width, 0.0)
+    world = np.mod(np.asarray(phi, dtype=float), 2.0 * math.pi)
+    inside = (lo <= world) & (world <= hi)
+    return bool(inside) if inside.ndim == 0 else inside
+
+
 def trapped(layout: Layout) -> np.ndarray:
     """Mask of the objects the walls and the cone leave no direction at all: never retrievable."""
     return layout.window[:, 1] - layout.window[:, 0] <= MIN_FREE_WIDTH

@@ -1,0 +1,243 @@
+"""The executor's typed contracts: actions, their plans and failures, recoveries.
+
+An *action* is one move the robot is asked to make; an *action planner* turns it into a
+:class:`~tamp.core.segment.Segment` sequence on the planning world, or answers with a
+:class:`PlanFailure` that says which stage failed and why. The recovery policy
+(:mod:`tamp.executor.policy`) reads those failures and chooses the next action; the episode
+(:mod:`tamp.executor.episode`) executes the first plan that works. A new kind of move is a new
+action type with its own planner module behind :class:`ActionPlanner`.
+
+Every kind is a string-valued enum, so records compare with and serialise as plain strings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Protocol
+
+from tamp.core.segment import Segment
+from tamp.executor.placement import PutDownSite
+from tamp.task.plan import Decision
+
+__all__ = [
+    "ActionKind",
+    "ActionPlan",
+    "ActionPlanner",
+    "EpisodeFailure",
+    "FailureKind",
+    "PickAction",
+    "PlanFailure",
+    "Recovery",
+    "RecoveryKind",
+    "Stage",
+]
+
+
+class ActionKind(StrEnum):
+    """Kinds of move the executor can make."""
+
+    PICK = "pick"
+    """Grasp an object, pull it out, then deliver it home (target) or put it down."""
+
+
+class Stage(StrEnum):
+    """The part of an action's planning that failed."""
+
+    IK = "ik"
+    """No verified IK for a pose."""
+    APPROACH = "approach"
+    """The hand would hit another object on its way in or at the grasp."""
+    CARTESIAN = "cartesian"
+    """A straight line (lift, retreat, carry, lowering, withdrawal) has no smooth IK."""
+    TRANSIT = "transit"
+    """OMPL found no path to the pre-grasp."""
+    TRANSFER = "transfer"
+    """OMPL found no path carrying the object (to a put-down site, or home)."""
+    RETURN = "return"
+    """OMPL found no path home after a put-down."""
+    PLACEMENT = "placement"
+    """No put-down site took the object."""
+
+
+class FailureKind(StrEnum):
+    """Why an episode ended without the target: the part of ``failure_reason`` before ':'."""
+
+    IK_FAILED = "ik_failed"
+    APPROACH_FAILED = "approach_failed"
+    CARTESIAN_FAILED = "cartesian_failed"
+    TRANSIT_FAILED = "transit_failed"
+    TRANSFER_FAILED = "transfer_failed"
+    RETURN_FAILED = "return_failed"
+    PLACEMENT_FAILED = "placement_failed"
+    STEP_LIMIT = "step_limit"
+    """Too many picks without retrieving the target."""
+    TARGET_LOST = "target_lost"
+    """The target no longer stands on the shelf."""
+    TASK_INFEASIBLE = "task_infeasible"
+    """The task layer finds no plan (the walls trap the target)."""
+    NO_CANDIDATE = "no_candidate"
+    """Every accessible pick of the plan was set aside after failing."""
+
+    @classmethod
+    def of_stage(cls, stage: Stage) -> FailureKind:
+        """The episode failure that a planning stage's failure becomes."""
+        return cls(f"{stage.value}_failed")
+
+
+class RecoveryKind(StrEnum):
+    """What the executor did when a plan failed (see :mod:`tamp.executor.policy`)."""
+
+    IK_DIRECTION = "ik_direction"
+    """The pick failed along one direction; the next direction is tried."""
+    PLANNER_BUDGET = "planner_budget"
+    """An OMPL query failed and was retried with a bigger budget (in the motion layer)."""
+    OTHER_OBJECT = "other_object"
+    """The pick was given up for this round; the plan's next accessible pick is tried."""
+    APPROACH_BLOCKED = "approach_blocked"
+    """The hand would hit a neighbour; the pick that frees it comes first."""
+    REACH_BLOCKED = "reach_blocked"
+    """Every direction the hand clears is out of reach; a pick that frees another comes first."""
+    SHELF_PLACEMENT = "shelf_placement"
+    """No staging slot took the obstacle; it was put down inside the shelf."""
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """One recovery the executor performed.
+
+    Attributes
+    ----------
+    kind : RecoveryKind
+    object : str | None
+        The object it concerned (the one whose plan failed, or the one put down).
+    detail : str
+        Human-readable specifics.
+    """
+
+    kind: RecoveryKind
+    object: str | None
+    detail: str
+
+    def to_json_dict(self) -> dict[str, str | None]:
+        return {"kind": self.kind.value, "object": self.object, "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class PlanFailure:
+    """Why an action could not be planned.
+
+    Attributes
+    ----------
+    stage : Stage
+    object : str
+        The object the action was about.
+    detail : str
+    blocking : tuple[str, ...]
+        Objects the hand would hit on its way in (``approach`` only).
+    motion_reason : str | None
+        The OMPL adapter's failure reason, for planner stages.
+    """
+
+    stage: Stage
+    object: str
+    detail: str
+    blocking: tuple[str, ...] = ()
+    motion_reason: str | None = None
+
+    @property
+    def unreachable(self) -> bool:
+        """The arm cannot reach the pose or follow the line: another direction may work."""
+        return self.stage in (Stage.IK, Stage.CARTESIAN)
+
+
+@dataclass(frozen=True)
+class EpisodeFailure:
+    """Why an episode ended without the target.
+
+    Attributes
+    ----------
+    kind : FailureKind
+    object : str | None
+        The object whose plan failed last, if any.
+    detail : str
+    """
+
+    kind: FailureKind
+    object: str | None
+    detail: str
+
+    @classmethod
+    def of_plan(cls, failure: PlanFailure) -> EpisodeFailure:
+        return cls(FailureKind.of_stage(failure.stage), failure.object, failure.detail)
+
+    def __str__(self) -> str:
+        return f"{self.kind.value}: {self.detail}"
+
+    def to_json_dict(self) -> dict[str, str | None]:
+        return {"kind": self.kind.value, "object": self.object, "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class PickAction:
+    """Grasp ``decision.object``, pull it out along ``phi``, then deliver or put it down.
+
+    Attributes
+    ----------
+    decision : Decision
+        The pick as chosen: by the task layer, or added by a recovery.
+    phi : float
+        World pull-out direction to plan (rad).
+    sites : Iterable[PutDownSite] | None
+        Where an obstacle may be put down, best first (iterated afresh by each plan);
+        ``None`` for the target, which is delivered home.
+    """
+
+    decision: Decision
+    phi: float
+    sites: Iterable[PutDownSite] | None = None
+
+    kind = ActionKind.PICK
+
+    @property
+    def object(self) -> str:
+        return self.decision.object
+
+    @property
+    def phi_deg(self) -> float:
+        return math.degrees(self.phi) % 360.0
+
+
+@dataclass(frozen=True)
+class ActionPlan:
+    """An action planned in full, ready to execute.
+
+    Attributes
+    ----------
+    action : PickAction
+    segments : tuple[Segment, ...]
+        Everything the robot does, in order.
+    planner : str
+        OMPL planner of the first joint-space motion (``direct`` when a straight segment was
+        valid).
+    site : PutDownSite | None
+        Where the object is put down (``None``: delivered home).
+    recoveries : tuple[Recovery, ...]
+        Recoveries inside the plan: an in-shelf put-down, OMPL retries that succeeded.
+    """
+
+    action: PickAction
+    segments: tuple[Segment, ...]
+    planner: str
+    site: PutDownSite | None = None
+    recoveries: tuple[Recovery, ...] = ()
+
+
+class ActionPlanner(Protocol):
+    """Plans one kind of action on the planning world."""
+
+    def plan(self, action: PickAction) -> ActionPlan | PlanFailure:
+        """A full plan for ``action``, or why there is none."""
+        ...

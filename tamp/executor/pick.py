@@ -1,0 +1,260 @@
+"""The pick action planner: grasp an object along a direction, then deliver or put it down.
+
+A pick of object o along world direction phi is, from the current arm configuration:
+
+1. *transit* (OMPL, hand preshaped) to the pre-grasp;
+2. *approach*: a straight Cartesian line into the grasp (the hand may touch o, nothing else);
+3. close the fingers and attach o;
+4. *lift* o straight up by the grasp's lift, then *retreat* straight along phi out of the shelf;
+5. the target is delivered home; an obstacle is put down at the first site of the action's
+   sites that works (:mod:`tamp.executor.put_down`).
+
+:class:`PickPlanner` plans on the planning world and returns an
+:class:`~tamp.executor.actions.ActionPlan` or a typed
+:class:`~tamp.executor.actions.PlanFailure`; which direction or object to try next is the
+recovery policy's business (:mod:`tamp.executor.policy`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, replace
+
+from tamp.core.grasp import GraspPoses, HeldObject
+from tamp.core.segment import Segment, SegmentKind
+from tamp.executor.actions import (
+    ActionPlan,
+    PickAction,
+    PlanFailure,
+    Recovery,
+    RecoveryKind,
+    Stage,
+)
+from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
+from tamp.executor.checkers import Checkers, near_neighbours
+from tamp.executor.hand import grasp_backoff
+from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
+from tamp.motion.grasps import cartesian_waypoints, grasp_poses
+from tamp.scene import Scene, SceneObject
+from tamp.sim.ik import GraspIK, solve_grasp_ik
+
+__all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner"]
+
+_log = logging.getLogger(__name__)
+
+#: Extra fingertip clearance from the back wall tried when the closed hand touches it (m).
+BACK_CLEARANCE_STEPS = (0.0, 0.012, 0.024)
+
+
+@dataclass
+class Faults:
+    """Failures injected on purpose, to drill the recoveries (tests, ``--inject``).
+
+    Attributes
+    ----------
+    ik : int
+        The first ``ik`` picks planned report an IK failure.
+    planner : int
+        The first ``planner`` transit queries report a timeout.
+    """
+
+    ik: int = 0
+    planner: int = 0
+
+    def take(self, kind: str) -> bool:
+        left = getattr(self, kind)
+        if left > 0:
+            setattr(self, kind, left - 1)
+            return True
+        return False
+
+
+class PickPlanner:
+    """Plans :class:`PickAction` values on the planning world.
+
+    The collision checkers of a pick depend on the object and on the observed scene; they are
+    made once per object and observation, and dropped at the next :meth:`observe`.
+
+    Parameters
+    ----------
+    arm : Arm
+        Motion queries on the planning world.
+    faults : Faults, optional
+        Failures to inject.
+    """
+
+    def __init__(self, arm: Arm, faults: Faults | None = None) -> None:
+        self.arm = arm
+        self.faults = faults if faults is not None else Faults()
+        self._scene: Scene | None = None
+        self._checkers: Checkers | None = None
+
+    def observe(self, scene: Scene) -> None:
+        """Plan from now on for ``scene`` (the planning world must show it)."""
+        self.close()
+        self._scene = scene
+
+    def close(self) -> None:
+        """Release the collision checkers."""
+        if self._checkers is not None:
+            self._checkers.close()
+            self._checkers = None
+
+    def _checkers_for(self, object_id: str) -> Checkers:
+        if self._checkers is None or self._checkers.object_id != object_id:
+            self.close()
+            assert self._scene is not None, "observe() a scene before planning"
+            margin = self.arm.settings.margin
+            self._checkers = Checkers(self.arm.world, object_id, margin,
+                                      near_neighbours(self._scene, object_id, margin))
+        return self._checkers
+
+    def plan(self, action: PickAction) -> ActionPlan | PlanFailure:
+        """The pick's motions, then the delivery or the first put-down site that works."""
+        assert self._scene is not None, "observe() a scene before planning"
+        scene = self._scene
+        obj = scene.object(action.object)
+        checkers = self._checkers_for(obj.id)
+        if self.faults.take("ik"):
+            return PlanFailure(Stage.IK, obj.id, f"injected IK failure for {obj.id}")
+        picked = self._pick(obj, action.phi, checkers, self.faults.take("planner"))
+        if isinstance(picked, PlanFailure):
+            return picked
+        pick, poses = picked
+        held = HeldObject(obj.id, poses.grasp_from_object)
+        recoveries: list[Recovery] = []
+        site = None
+        if action.sites is None:
+            rest = plan_delivery(self.arm, held, pick.q_end, checkers)
+        else:
+            rest = None
+            for candidate in action.sites:
+                result = plan_put_down(self.arm, obj, held, candidate, pick.q_end, checkers)
+                if not isinstance(result, PlanFailure):
+                    rest, site = result, candidate
+                    break
+                _log.debug("put-down of %s at %s failed: %s", obj.id, candidate, result.detail)
+                rest = result
+            if rest is None or isinstance(rest, PlanFailure):
+                detail = f" (last: {rest.detail})" if rest is not None else ""
+                return PlanFailure(Stage.PLACEMENT, obj.id, f"no staging slot or free spot "
+                                   f"inside the shelf takes {obj.id}{detail}")
+            if site.in_shelf:
+                recoveries.append(Recovery(RecoveryKind.SHELF_PLACEMENT, obj.id, (
+                    f"{obj.id}: no staging slot took it; put down inside the shelf at "
+                    f"({site.x:.3f}, {site.y:.3f})")))
+        if isinstance(rest, PlanFailure):
+            return rest
+        recoveries += [Recovery(RecoveryKind.PLANNER_BUDGET, obj.id,
+                                f"OMPL first attempt: {reason}; the retry with a bigger "
+                                f"budget succeeded")
+                       for motions in (pick, rest) for reason in motions.retried_after]
+        return ActionPlan(action, pick.segments + rest.segments, pick.planner, site,
+                          tuple(recoveries))
+
+    # ----------------------------------------------------------------- the grasp
+    def _closable_grasp(self, obj: SceneObject, phi: float, q_start, checkers: Checkers
+                        ) -> tuple[GraspPoses, GraspIK | None]:
+        """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
+
+        The grasp stops short of the object's axis as far as the fingertips need to pass in
+        front of the neighbours behind it (:func:`~tamp.executor.hand.grasp_backoff`). It is
+        solved with the hand preshaped; closing moves the fingertips, which near the back wall
+        can then touch it. Then the grasp is taken a little further from the wall (more
+        backoff), up to :data:`BACK_CLEARANCE_STEPS`.
+        """
+        arm, scene = self.arm, self._scene
+        settings = arm.settings
+        poses, ik = None, None
+        min_backoff = min(grasp_backoff(scene, obj.id, phi), settings.grasp.max_backoff)
+        for extra in BACK_CLEARANCE_STEPS:
+            grasp = replace(settings.grasp, back_clearance=settings.grasp.back_clearance + extra,
+                            max_backoff=settings.grasp.max_backoff + extra)
+            poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp,
+                                min_backoff=min_backoff)
+            ik = solve_grasp_ik(arm.world, poses, obj.id, approach_checker=checkers.free,
+                                grasp_checker=checkers.touching,
+                                retreat_checker=checkers.holding, rng=arm.rng,
+                                seeds=(q_start, arm.home), options=settings.ik)
+            if ik is None:
+                return poses, None
+            held = HeldObject(obj.id, poses.grasp_from_object)
+            if checkers.pulling_lift.is_valid(ik.grasp.q, held):
+                return poses, ik
+            if poses.backoff == min_backoff and extra > 0.0:
+                break  # not a back-wall case: more clearance changes nothing
+        return poses, None
+
+    def _objects_in_the_way(self, poses: GraspPoses, object_id: str, q_start,
+                            checkers: Checkers) -> tuple[str, ...]:
+        """Other objects the hand meets at the pre-grasp or the grasp, by IK without collisions.
+
+        The planar model's gripper disc is narrower than the real preshaped hand, so a
+        direction the task layer finds free can still put a finger into a neighbour: that
+        neighbour is then the one to relocate first.
+        """
+        hits: set[str] = set()
+        for pose, checker in ((poses.grasp, checkers.touching),
+                              (poses.pre_grasp, checkers.free)):
+            ik = self.arm.ik(pose, q_start, None)
+            if ik is not None:
+                hits |= self.arm.objects_met(checker.colliding(ik.q))
+        return tuple(sorted(hits - {object_id}))
+
+    def _pick(self, obj: SceneObject, phi: float, checkers: Checkers,
+              inject_planner_failure: bool) -> tuple[Motions, GraspPoses] | PlanFailure:
+        """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along phi."""
+        arm, scene = self.arm, self._scene
+        world = arm.world
+        q_start = world.arm_q()
+        u = (math.cos(phi), math.sin(phi))
+        closing = [n.id for n in map(scene.object, checkers.near)
+                   if (n.x - obj.x) * u[0] + (n.y - obj.y) * u[1] > 1e-9]
+        if closing:
+            return PlanFailure(Stage.CARTESIAN, obj.id, f"pulling {obj.id} out along "
+                               f"{math.degrees(phi) % 360:.1f} deg would close on "
+                               f"{', '.join(closing)}")
+        with world.preserved():
+            poses, ik = self._closable_grasp(obj, phi, q_start, checkers)
+            held = HeldObject(obj.id, poses.grasp_from_object)
+            if ik is None:
+                blocking = self._objects_in_the_way(poses, obj.id, q_start, checkers)
+                if blocking:
+                    return PlanFailure(Stage.APPROACH, obj.id, f"the hand would hit "
+                                       f"{', '.join(blocking)} at the grasp of {obj.id}",
+                                       blocking=blocking)
+                return PlanFailure(Stage.IK, obj.id, f"no verified IK for {obj.id} at "
+                                                     f"{math.degrees(phi) % 360:.1f} deg")
+            approach = arm.line(poses.pre_grasp, poses.grasp, ik.pre_grasp.q,
+                                checkers.touching, detour=False)
+            if approach is None:
+                line = cartesian_waypoints(poses.pre_grasp, poses.grasp, CARTESIAN_STEP)
+                blocking = tuple(b for b in arm.hits_on_line(line, ik.pre_grasp.q,
+                                                             checkers.touching) if b != obj.id)
+                return PlanFailure(Stage.APPROACH, obj.id,
+                                   f"the straight approach to {obj.id} is blocked"
+                                   + (f" by {', '.join(blocking)}" if blocking else ""),
+                                   blocking=blocking)
+            lifted = poses.grasp.copy()
+            lifted[2, 3] = poses.retreat[2, 3]
+            lift = arm.line(poses.grasp, lifted, approach[1], checkers.pulling_lift, held)
+            retreat = None if lift is None else arm.line(lifted, poses.retreat, lift[1],
+                                                         checkers.pulling, held)
+            if lift is None or retreat is None:
+                return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth retreat for {obj.id}")
+            query = arm.joint_motion(q_start, ik.pre_grasp.q, checkers.free, None,
+                                     inject_failure=inject_planner_failure)
+            transit = query.result
+            if not transit.success:
+                return planner_failure(Stage.TRANSIT, obj.id, f"transit to {obj.id}", transit)
+        segments = (
+            Segment(SegmentKind.MOVE, "transit", arm.timed(transit.path)),
+            Segment(SegmentKind.MOVE, "approach", approach[0]),
+            Segment(SegmentKind.CLOSE, "grasp", object_id=obj.id,
+                    grasp_from_object=poses.grasp_from_object),
+            Segment(SegmentKind.MOVE, "lift", lift[0]),
+            Segment(SegmentKind.MOVE, "retreat", retreat[0]),
+        )
+        retried = (query.retried_after,) if query.retried_after else ()
+        return Motions(segments, retreat[1], transit.planner, retried), poses

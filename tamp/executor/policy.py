@@ -1,0 +1,379 @@
+"""The recovery policy: which action to try next when a plan fails.
+
+Pure geometry on the observed :class:`~tamp.scene.Scene` (it imports no simulator): every rule
+that chooses *what* to try lives here, and the episode (:mod:`tamp.executor.episode`) only
+plans and executes what it is handed. One :class:`RoundPolicy` serves one observation. It starts
+from the task layer's plan and, after each typed failure, answers with the next
+:class:`~tamp.executor.actions.PickAction`, or with ``None`` when nothing is left to try (then
+:attr:`RoundPolicy.failure` says why the episode ends).
+
+The rules, each recorded as a :class:`~tamp.executor.actions.Recovery` in the step that needed
+it (docs/design.md, "Recovery policy"):
+
+- the plan's first pick that is accessible now comes first, along the task layer's direction;
+- ``ik_direction``: no verified IK, no smooth Cartesian line, or a hand blocked along that
+  direction: the next direction of :func:`directions` is tried (footprint-clear ones first,
+  inside the task layer's free interval first, nearest the planned one, at least
+  ``direction_step_deg`` apart; a direction whose transit or put-down fails is not retried);
+- ``approach_blocked``: the hand would hit a neighbour in every direction tried. The pick that
+  frees it comes first: the first of the fewest footprint-clear picks that make the object
+  graspable (:func:`~tamp.executor.clearing.hand_clearing`, "footprint search" in the record),
+  or else the neighbour itself, or else the first pick the task layer plans to free it;
+- ``reach_blocked``: every direction tried is out of the arm's reach; the footprint search
+  frees another direction first (the failed ones left out);
+- ``other_object``: the pick failed otherwise; the plan's next accessible pick is tried;
+- ``planner_budget``: the failure was an OMPL query that had already been retried with a
+  bigger budget (the retry itself lives in the motion layer);
+- an obstacle is put down at the first of its :class:`~tamp.executor.placement.PutDownSites`
+  that works: a free staging slot, else a free spot inside the shelf (``shelf_placement``,
+  recorded by the planner that found it).
+
+The target's own failure, with no neighbour to free, ends the episode; so does an empty queue.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from tamp.executor.actions import (
+    EpisodeFailure,
+    PickAction,
+    PlanFailure,
+    Recovery,
+    RecoveryKind,
+    Stage,
+)
+from tamp.executor.clearing import hand_clearing
+from tamp.executor.hand import hand_hits_along
+from tamp.executor.placement import PutDownSites
+from tamp.scene import Scene
+from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, to_world_deg, wrap
+from tamp.task.plan import Decision, Plan
+
+__all__ = ["Directions", "History", "PolicyOptions", "RoundPolicy", "candidates", "directions"]
+
+#: ``Decision.note`` of a pick that the footprint search chose.
+HAND_CLEARING = "hand_clearing"
+#: ``Decision.note`` of a neighbour picked because the hand met it.
+APPROACH_BLOCKED = "approach_blocked"
+
+
+@dataclass(frozen=True)
+class PolicyOptions:
+    """The recovery policy's knobs.
+
+    Attributes
+    ----------
+    direction_step_deg : float
+        Spacing of the alternative directions tried for one pick (deg).
+    max_directions : int
+        Directions tried per pick.
+    search_half_angle_deg : float
+        Half-angle (deg) of the cone of directions searched for a pick whose fingers clear
+        every neighbour, around the direction to the robot base. Wider than the task layer's
+        workspace cone (45 deg): two side-by-side objects often can only be separated by
+        pulling one of them out at a slant; IK decides what the arm reaches.
+    max_blocked_directions : int
+        Directions tried when the hand's footprint meets a neighbour in every direction
+        (the footprint is conservative; the 3D checks decide).
+    shelf_spots : int
+        Spots inside the shelf tried for an obstacle once no staging slot takes it.
+    """
+
+    direction_step_deg: float = 5.0
+    max_directions: int = 8
+    search_half_angle_deg: float = 70.0
+    max_blocked_directions: int = 3
+    shelf_spots: int = 6
+
+
+@dataclass(frozen=True)
+class History:
+    """What the episode did before this observation, as far as the policy needs it.
+
+    Attributes
+    ----------
+    relocated : tuple[str, ...]
+        Obstacles relocated so far, in order. One put down inside the shelf is never chosen
+        by the footprint search again (moving it back and forth would loop).
+    free_slots : tuple[tuple[float, float], ...]
+        Staging slots still free (world xy, m).
+    """
+
+    relocated: tuple[str, ...] = ()
+    free_slots: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Directions:
+    """The world directions (rad) to try for one pick, best first.
+
+    Attributes
+    ----------
+    phis : tuple[float, ...]
+    hand_blockers : tuple[str, ...]
+        When no direction clears the hand's footprint: the objects in its way along the
+        direction with the fewest of them (nearest the planned one). Empty otherwise.
+    """
+
+    phis: tuple[float, ...]
+    hand_blockers: tuple[str, ...] = ()
+
+
+def candidates(layout: Layout, decisions: Sequence[Decision]) -> list[Decision]:
+    """The plan's picks that are accessible now (the exact test), in plan order."""
+    present = layout.all_present()
+    return [d for d in decisions
+            if free_intervals(layout, layout.index(d.object), present).shape[0]]
+
+
+def directions(scene: Scene, layout: Layout, decision: Decision,
+               options: PolicyOptions) -> Directions:
+    """World directions (rad) to try for ``decision``, and the hand's blockers if none is clear.
+
+    Candidates lie on a 1 deg grid over the search cone, minus the directions the side walls
+    close, plus the planned direction itself. Directions where the real hand's footprint
+    (:mod:`tamp.executor.hand`) meets no other object come first, those inside the task
+    layer's free interval before the others, nearest the planned direction first, at least
+    ``direction_step_deg`` apart, at most ``max_directions`` (``max_blocked_directions`` when
+    no direction is clear).
+    """
+    i = layout.index(decision.object)
+    phi0 = float(layout.phi0[i])
+    planned = math.radians(decision.theta_deg)
+    half = math.radians(max(scene.robot.approach_half_angle_deg,
+                            options.search_half_angle_deg))
+    free = [(math.radians(lo), math.radians(hi)) for lo, hi in decision.free_deg]
+    degrees = range(-int(math.degrees(half)), int(math.degrees(half)) + 1)
+    grid_thetas = [math.radians(k) for k in degrees]
+    grid_phis = wrap(phi0 + np.array(grid_thetas))
+    open_ = leaves_between_walls(scene, decision.object, grid_phis)
+    keys, phis = [], []
+    for theta, phi, is_open in zip(grid_thetas, grid_phis.tolist(), open_.tolist(), strict=True):
+        if is_open:
+            inside = any(lo <= theta <= hi for lo, hi in free)
+            keys.append((not inside, abs(theta - planned), theta))
+            phis.append(phi)
+    if abs(planned) <= half + 1e-9:
+        keys.append((False, 0.0, planned))
+        phis.append(float(wrap(phi0 + planned)))
+    grid = [((len(hits), *key), phi, hits) for key, phi, hits
+            in zip(keys, phis, hand_hits_along(scene, decision.object, phis), strict=True)]
+    grid.sort(key=lambda g: g[0])
+    if not grid:
+        return Directions(())
+    step = math.radians(options.direction_step_deg)
+    chosen: list[tuple[float, float]] = []
+    for key, phi, hits in grid:
+        if hits and not grid[0][2] and chosen:
+            break
+        theta = key[3]
+        if all(abs(theta - t) >= step - 1e-9 for t, _ in chosen):
+            chosen.append((theta, phi))
+        if len(chosen) >= options.max_directions:
+            break
+    blockers = grid[0][2]
+    if blockers:
+        chosen = chosen[:options.max_blocked_directions]
+    return Directions(tuple(phi for _, phi in chosen), blockers)
+
+
+def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
+                   note: str) -> Decision:
+    """A pick the policy adds: object i along ``theta`` (approach frame, rad).
+
+    Unlike the task layer's picks it may lie outside the free intervals ``free`` (the hand's
+    footprint chose it); the 3D checks decide.
+    """
+    return Decision(object=layout.ids[i], approach_deg=to_world_deg(layout, i, theta),
+                    theta_deg=math.degrees(theta),
+                    free_deg=tuple((math.degrees(a), math.degrees(b)) for a, b in free.tolist()),
+                    note=note)
+
+
+class RoundPolicy:
+    """The recovery policy for one observation: the actions to try, in order.
+
+    Parameters
+    ----------
+    scene : Scene
+        The observed scene, as the task layer sees it.
+    layout : Layout
+        Its layout (one per observation).
+    plan : Plan
+        The task layer's plan for ``scene`` (feasible).
+    history : History
+    method : callable
+        The task layer's planner, ``Scene -> Plan`` (for a neighbour chain and shelf spots).
+    options : PolicyOptions
+
+    Attributes
+    ----------
+    recoveries : list[Recovery]
+        The recoveries so far this round, in order: those of the action finally planned come
+        last.
+    failure : EpisodeFailure | None
+        Once :meth:`after` returned ``None``: why the episode ends.
+    """
+
+    def __init__(self, scene: Scene, layout: Layout, plan: Plan, history: History,
+                 method: Callable[[Scene], Plan], options: PolicyOptions | None = None
+                 ) -> None:
+        self.scene = scene
+        self.layout = layout
+        self.history = history
+        self.method = method
+        self.options = options if options is not None else PolicyOptions()
+        self.queue = candidates(layout, plan.decisions)
+        self.tried: set[str] = set()
+        self.recoveries: list[Recovery] = []
+        self.failure: EpisodeFailure | None = None
+        self._decision: Decision | None = None
+        self._directions = Directions(())
+        self._k = 0
+        self._blocked: PlanFailure | None = None
+        self._unreachable: list[float] = []
+
+    def start(self) -> PickAction | None:
+        """The first action of the round; ``None`` if the plan has no accessible pick."""
+        return self._next_decision()
+
+    def after(self, failure: PlanFailure) -> PickAction | None:
+        """The next action after the last one failed with ``failure``; ``None``: give up."""
+        decision = self._decision
+        assert decision is not None, "after() follows start()"
+        if failure.stage == Stage.APPROACH and failure.blocking and self._blocked is None:
+            self._blocked = failure
+        if failure.unreachable:
+            self._unreachable.append(self._directions.phis[self._k])
+        if failure.stage in (Stage.IK, Stage.CARTESIAN, Stage.APPROACH):
+            if self._k + 1 < len(self._directions.phis):
+                self._k += 1
+                phi = self._directions.phis[self._k]
+                self.recoveries.append(Recovery(
+                    RecoveryKind.IK_DIRECTION, decision.object,
+                    f"{decision.object}: {failure.detail}; trying "
+                    f"{math.degrees(phi) % 360:.1f} deg"))
+                return self._action(phi)
+            # Every direction failed: a neighbour in the hand's way is the one to move.
+            if self._blocked is not None:
+                failure = self._blocked
+            elif self._directions.hand_blockers:
+                blockers = self._directions.hand_blockers
+                failure = PlanFailure(Stage.APPROACH, decision.object,
+                                      f"the hand would hit {', '.join(blockers)} at the "
+                                      f"grasp of {decision.object}", blocking=blockers)
+        if failure.motion_reason is not None:
+            self.recoveries.append(Recovery(
+                RecoveryKind.PLANNER_BUDGET, decision.object,
+                f"{failure.detail} after a bigger-budget retry"))
+        return self._after_pick(decision, failure)
+
+    # -------------------------------------------------------------- internals
+    def _action(self, phi: float) -> PickAction:
+        decision = self._decision
+        assert decision is not None
+        if decision.object == self.scene.target:
+            return PickAction(decision, phi)
+        sites = PutDownSites(self.scene, decision.object, self.history.free_slots,
+                             self.method, self.options.shelf_spots)
+        return PickAction(decision, phi, sites)
+
+    def _next_decision(self) -> PickAction | None:
+        while self.queue:
+            decision = self.queue.pop(0)
+            if decision.object in self.tried:
+                continue
+            self.tried.add(decision.object)
+            self._decision = decision
+            self._directions = directions(self.scene, self.layout, decision, self.options)
+            self._k = 0
+            self._blocked = None
+            self._unreachable = []
+            if self._directions.phis:
+                return self._action(self._directions.phis[0])
+        return None
+
+    def _give_up(self, failure: PlanFailure) -> None:
+        self.failure = EpisodeFailure.of_plan(failure)
+
+    def _after_pick(self, decision: Decision, failure: PlanFailure) -> PickAction | None:
+        blocker, kind = None, None
+        if failure.stage == Stage.APPROACH and failure.blocking:
+            kind = RecoveryKind.APPROACH_BLOCKED
+            blocker = (self._clearing_pick(decision.object)
+                       or self._blocker_pick(failure.blocking))
+        elif failure.unreachable and self._unreachable:
+            kind = RecoveryKind.REACH_BLOCKED
+            blocker = self._clearing_pick(decision.object)
+        if blocker is not None and kind is not None:
+            how = " (footprint search)" if blocker.note == HAND_CLEARING else ""
+            self.recoveries.append(Recovery(
+                kind, decision.object,
+                f"{failure.detail}; relocating {blocker.object} first{how}"))
+            self.queue.insert(0, blocker)
+            return self._next_or_give_up(failure)
+        if not self.queue or decision.object == self.scene.target and not failure.blocking:
+            self._give_up(failure)
+            return None
+        self.recoveries.append(Recovery(
+            RecoveryKind.OTHER_OBJECT, decision.object,
+            f"{decision.object}: {failure.detail}; trying {self.queue[0].object}"))
+        return self._next_or_give_up(failure)
+
+    def _next_or_give_up(self, failure: PlanFailure) -> PickAction | None:
+        action = self._next_decision()
+        if action is None:
+            self._give_up(failure)
+        return action
+
+    def _clearing_pick(self, object_id: str) -> Decision | None:
+        """The first pick of the fewest that let the hand reach ``object_id`` (footprint search).
+
+        Directions of ``object_id`` that already failed for want of IK do not count as a way
+        in. ``None`` when the footprint finds ``object_id`` clear already (the 3D checks saw
+        more than it does), finds no sequence, or its first pick was tried this round or was
+        relocated before.
+        """
+        scene, layout = self.scene, self.layout
+        half = max(scene.robot.approach_half_angle_deg, self.options.search_half_angle_deg)
+        picks = hand_clearing(scene, object_id, half_angle_deg=half,
+                              excluded={object_id: tuple(self._unreachable)})
+        if picks is None or len(picks) < 2 or picks[0].object in self.tried:
+            return None
+        if picks[0].object in self.history.relocated:
+            return None  # put down inside the shelf already: moving it again would loop
+        i = layout.index(picks[0].object)
+        return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
+                              free_intervals(layout, i, layout.all_present()), HAND_CLEARING)
+
+    def _blocker_pick(self, blocking: tuple[str, ...]) -> Decision | None:
+        """The pick that clears the way for a hand blocked by ``blocking``.
+
+        A blocker that is accessible itself is picked along the free direction nearest its
+        front. One that is blocked in turn is made accessible first, by the task layer with
+        the blocker as sub-target (the neighbour chain); its first pick is returned.
+        """
+        scene, layout = self.scene, self.layout
+        present = layout.all_present()
+        for object_id in blocking:
+            if (object_id == scene.target or object_id not in layout.ids
+                    or object_id in self.tried):
+                continue
+            i = layout.index(object_id)
+            free = free_intervals(layout, i, present)
+            if free.shape[0]:
+                mid = float(np.clip(0.0, free[0, 0], free[0, 1]))
+                return _recovery_pick(layout, i, mid, free, APPROACH_BLOCKED)
+        for object_id in blocking:
+            if object_id == scene.target or object_id not in layout.ids:
+                continue
+            chain = self.method(replace(scene, target=object_id))
+            for d in chain.decisions:
+                if d.object not in self.tried and d.object != scene.target:
+                    return d
+        return None

@@ -1,0 +1,121 @@
+"""The second half of a pick: deliver the held target home, or put a held obstacle down.
+
+Both start where the pick's retreat left the arm, outside the shelf. A put-down is:
+
+1. *transfer* (OMPL, holding the object) to above a staging slot, or to the retreat pose of an
+   in-shelf spot and then *carry* it in straight (the pick's own retreat, run backwards);
+2. *lower* it straight onto the surface, *release* it, *withdraw* straight back along the hand
+   axis with the fingers preshaped;
+3. *return* (OMPL) home.
+
+The object keeps its place in the hand, so it stands upright at the site. Both the staging
+table's top and the shelf floor are the plane z = 0 of the world. Planning runs on the
+planning world inside :meth:`World.preserved`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tamp.core.grasp import HeldObject
+from tamp.core.segment import Segment, SegmentKind
+from tamp.executor.actions import PlanFailure, Stage
+from tamp.executor.arm import Arm, Motions
+from tamp.executor.checkers import Checkers
+from tamp.executor.placement import PutDownSite
+from tamp.motion.grasps import grasp_poses
+from tamp.motion.grasps import world_from_grasp_frame as side_grasp_frame
+from tamp.motion.ompl_adapter import MotionResult
+from tamp.scene import SceneObject
+from tamp.sim.collision import make_collision_fn
+
+__all__ = ["planner_failure", "plan_delivery", "plan_put_down"]
+
+
+def planner_failure(stage: Stage, object_id: str, what: str, result: MotionResult
+                    ) -> PlanFailure:
+    """The failure of an OMPL stage, carrying the adapter's reason."""
+    return PlanFailure(stage, object_id, f"{what}: {result.reason}",
+                       motion_reason=result.reason)
+
+
+def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Checkers
+                  ) -> Motions | PlanFailure:
+    """Bring the held target back to the home configuration."""
+    with arm.world.preserved():
+        query = arm.joint_motion(q_start, arm.home, checkers.holding, held)
+    result = query.result
+    if not result.success:
+        return planner_failure(Stage.TRANSFER, held.object_id, "delivery to home", result)
+    return Motions((Segment(SegmentKind.MOVE, "transfer", arm.timed(result.path)),),
+                   np.asarray(result.path[-1]), result.planner,
+                   (query.retried_after,) if query.retried_after else ())
+
+
+def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSite,
+                  q_start: np.ndarray, checkers: Checkers) -> Motions | PlanFailure:
+    """Carry the held obstacle to ``site``, put it down, withdraw and go home."""
+    world, settings = arm.world, arm.settings
+    floor_z = 0.0 if site.in_shelf else world.staging.top_z
+    where = f"{'shelf spot' if site.in_shelf else 'slot'} ({site.x:.3f}, {site.y:.3f})"
+    # world_from_grasp = world_from_object @ inv(grasp_from_object).
+    grasp_from_object = held.matrix
+    place = side_grasp_frame((0.0, 0.0, 0.0), site.phi)
+    object_position = np.array([site.x, site.y, floor_z + obj.height / 2.0])
+    place[:3, 3] = object_position - place[:3, :3] @ grasp_from_object[:3, 3]
+    above = place.copy()
+    above[2, 3] += settings.grasp.lift
+    u = np.array([math.cos(site.phi), math.sin(site.phi), 0.0])
+    entry = above
+    if site.in_shelf:
+        # The pick's own retreat, run backwards: from outside the shelf front straight in.
+        poses = grasp_poses(site.xy, obj.radius, obj.height, site.phi, world.scene,
+                            settings.grasp)
+        entry = place.copy()
+        entry[:3, 3] += poses.retreat[:3, 3] - poses.grasp[:3, 3]
+    withdraw = place.copy()
+    withdraw[:3, 3] += (obj.radius + settings.grasp.standoff) * u
+    with world.preserved():
+        entry_ik = arm.ik(entry, q_start, checkers.holding, held)
+        if entry_ik is None:
+            return PlanFailure(Stage.IK, obj.id, f"no verified IK to reach {where}")
+        carry = None
+        q_above = entry_ik.q
+        if site.in_shelf:
+            carry = arm.line(entry, above, entry_ik.q, checkers.holding, held)
+            if carry is None:
+                return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth carry into {where}")
+            q_above = carry[1]
+        lower = arm.line(above, place, q_above, checkers.lifting, held)
+        if lower is None:
+            return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth lowering onto {where}")
+        transfer_query = arm.joint_motion(q_start, entry_ik.q, checkers.holding, held)
+        transfer = transfer_query.result
+        if not transfer.success:
+            return planner_failure(Stage.TRANSFER, obj.id, f"transfer of {obj.id}", transfer)
+        # After the release the object stands at the site: check the withdrawal against it.
+        world.set_object_pose(obj.id, world.standing_pose(obj.id, site.x, site.y, floor_z))
+        preshape = world.robot.finger_positions("preshape")
+        with make_collision_fn(world, margin=settings.margin, fingers=preshape,
+                               ignore=(("hand", obj.id),)) as after_touching, \
+                make_collision_fn(world, margin=settings.margin, fingers=preshape) as after:
+            back = arm.line(place, withdraw, lower[1], after_touching, detour=False)
+            if back is None:
+                return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth withdrawal from {where}")
+            home_query = arm.joint_motion(back[1], arm.home, after, None)
+        home = home_query.result
+        if not home.success:
+            return planner_failure(Stage.RETURN, obj.id, "return home", home)
+    segments = (
+        Segment(SegmentKind.MOVE, "transfer", arm.timed(transfer.path)),
+        *((Segment(SegmentKind.MOVE, "carry", carry[0]),) if carry is not None else ()),
+        Segment(SegmentKind.MOVE, "lower", lower[0]),
+        Segment(SegmentKind.RELEASE, "release", object_id=obj.id,
+                place_at=(site.x, site.y, floor_z)),
+        Segment(SegmentKind.MOVE, "withdraw", back[0]),
+        Segment(SegmentKind.MOVE, "return", arm.timed(home.path)),
+    )
+    retried = tuple(q.retried_after for q in (transfer_query, home_query) if q.retried_after)
+    return Motions(segments, arm.home.copy(), transfer.planner, retried)
