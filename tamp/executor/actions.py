@@ -225,7 +225,7 @@ class ActionPlan:
     site : PutDownSite | None
         Where the object is put down (``None``: delivered home).
     recoveries : tuple[Recovery, ...]
-        Recoveries inside the plan: an in-shelf put-down, OMPL retries that succeeded.
+        Recoveries inside the plan: OMPL queries whose bigger-budget retry succeeded.
     """
 
     action: PickAction

@@ -193,6 +193,7 @@ class _Episode:
                 return policy.failure or EpisodeFailure(
                     FailureKind.NO_CANDIDATE, None,
                     "every accessible pick failed in the arm's reach")
+            policy.accept(found)
             self._execute(found, policy, plan, plan_time_s)
             if found.action.object == target:
                 return None
@@ -240,7 +241,7 @@ class _Episode:
             duration_s=self.controller.time_s - start,
             placed_at=None if site is None else site.xy,
             placed_in=None if site is None else ("shelf" if site.in_shelf else "staging"),
-            recoveries=(*policy.recoveries, *found.recoveries),
+            recoveries=tuple(policy.recoveries),
             planned_object=plan.decisions[0].object if plan.decisions else None)
         self.steps.append(step)
         _log.info("step %d: %s along %.1f deg (%.1f s)", len(self.steps), step.object,

@@ -123,7 +123,6 @@ class PickPlanner:
             return picked
         pick, poses = picked
         held = HeldObject(obj.id, poses.grasp_from_object)
-        recoveries: list[Recovery] = []
         site = None
         if action.sites is None:
             rest = plan_delivery(self.arm, held, pick.q_end, checkers)
@@ -140,18 +139,13 @@ class PickPlanner:
                 detail = f" (last: {rest.detail})" if rest is not None else ""
                 return PlanFailure(Stage.PLACEMENT, obj.id, f"no staging slot or free spot "
                                    f"inside the shelf takes {obj.id}{detail}")
-            if site.in_shelf:
-                recoveries.append(Recovery(RecoveryKind.SHELF_PLACEMENT, obj.id, (
-                    f"{obj.id}: no staging slot took it; put down inside the shelf at "
-                    f"({site.x:.3f}, {site.y:.3f})")))
         if isinstance(rest, PlanFailure):
             return rest
-        recoveries += [Recovery(RecoveryKind.PLANNER_BUDGET, obj.id,
-                                f"OMPL first attempt: {reason}; the retry with a bigger "
-                                f"budget succeeded")
-                       for motions in (pick, rest) for reason in motions.retried_after]
-        return ActionPlan(action, pick.segments + rest.segments, pick.planner, site,
-                          tuple(recoveries))
+        recoveries = tuple(Recovery(RecoveryKind.PLANNER_BUDGET, obj.id,
+                                    f"OMPL first attempt: {reason}; the retry with a bigger "
+                                    f"budget succeeded")
+                           for motions in (pick, rest) for reason in motions.retried_after)
+        return ActionPlan(action, pick.segments + rest.segments, pick.planner, site, recoveries)
 
     # ----------------------------------------------------------------- the grasp
     def _closable_grasp(self, obj: SceneObject, phi: float, q_start, checkers: Checkers

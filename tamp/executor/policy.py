@@ -26,7 +26,7 @@ it (docs/design.md, "Recovery policy"):
   bigger budget (the retry itself lives in the motion layer);
 - an obstacle is put down at the first of its :class:`~tamp.executor.placement.PutDownSites`
   that works: a free staging slot, else a free spot inside the shelf (``shelf_placement``,
-  recorded by the planner that found it).
+  recorded by :meth:`RoundPolicy.accept` once the planner found one).
 
 The target's own failure, with no neighbour to free, ends the episode; so does an empty queue.
 """
@@ -40,6 +40,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tamp.executor.actions import (
+    ActionPlan,
     EpisodeFailure,
     PickAction,
     PlanFailure,
@@ -241,6 +242,16 @@ class RoundPolicy:
     def start(self) -> PickAction | None:
         """The first action of the round; ``None`` if the plan has no accessible pick."""
         return self._next_decision()
+
+    def accept(self, plan: ActionPlan) -> None:
+        """Record what the plan that will be executed chose: an in-shelf put-down."""
+        site = plan.site
+        if site is not None and site.in_shelf:
+            self.recoveries.append(Recovery(
+                RecoveryKind.SHELF_PLACEMENT, plan.action.object,
+                f"{plan.action.object}: no staging slot took it; put down inside the shelf at "
+                f"({site.x:.3f}, {site.y:.3f})"))
+        self.recoveries.extend(plan.recoveries)
 
     def after(self, failure: PlanFailure) -> PickAction | None:
         """The next action after the last one failed with ``failure``; ``None``: give up."""
