@@ -317,3 +317,37 @@ def test_the_paired_improvement_compares_only_instances_both_methods_solved() ->
     assert cells[1] == "-150 %"  # means: vfh 5.0 against baseline 2.0
     assert cells[3] == "50 % (1)"  # paired on instance a: 1 against 2
     assert cells[4] == "50 % (1)"
+
+
+def test_records_say_who_chose_each_move(tmp_path: Path) -> None:
+    from tamp.executor.actions import RecoveryKind
+
+    planar = run_job(Job(6, 3, "vfh", "planar"))
+    assert planar["picks"] == planar["relocations"] + 1
+    assert planar["picks_substituted"] == 0 and planar["recoveries"] == 0
+    episode = run_job(Job(4, 0, "vfh", "kinematic"))
+    assert episode["success"], episode["failure_reason"]
+    assert episode["picks"] == episode["relocations"] + 1
+    columns = {f"recovery_{kind.value}" for kind in RecoveryKind}
+    assert columns <= set(episode) and columns <= set(planar)
+    assert episode["recoveries"] == sum(episode[c] for c in columns)
+    assert all(isinstance(episode[c], int) for c in columns)
+
+
+def test_the_report_shows_the_share_of_substituted_picks() -> None:
+    from tamp.bench.report import markdown
+
+    def record(seed: int, picks: int, substituted: int) -> dict:
+        return {"key": f"s{seed}|vfh|kinematic", "scene": f"s{seed}", "n": 6, "seed": seed,
+                "method": "vfh", "mode": "kinematic", "success": True, "relocations": picks - 1,
+                "execution_time_s": 10.0, "planning_time_s": 1.0, "picks": picks,
+                "picks_substituted": substituted}
+
+    table = markdown([record(0, 3, 1), record(1, 5, 0)]).split("## Picks substituted")[1]
+    row = next(line for line in table.splitlines() if line.startswith("| vfh |"))
+    assert row == "| vfh | 12 % (8) |"  # 1 of 8 picks
+    # older records without the count leave the cell empty rather than claiming 0 %
+    old = record(2, 3, 0)
+    del old["picks"], old["picks_substituted"]
+    table = markdown([old]).split("## Picks substituted")[1]
+    assert "| vfh | - |" in table

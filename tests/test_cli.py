@@ -117,3 +117,38 @@ def test_an_episode_prints_no_simulator_or_planner_noise_unless_verbose() -> Non
     loud = run("--verbose", "run", single, "--kinematic")
     assert "pybullet build time" in loud.stdout + loud.stderr
     assert "Info:    RRT: " in loud.stdout + loud.stderr  # OMPL's log, with the default planner
+
+
+def test_run_json_says_who_chose_and_why_it_failed_in_typed_fields() -> None:
+    proc = run("run", str(SCENES_DIR / "single.json"), "--kinematic", "--json")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["failure"] is None and result["failure_reason"] is None
+    assert result["picks"] == len(result["relocations"]) + 1 == len(result["steps"])
+    assert result["picks_substituted"] == 0
+    assert set(result["recoveries"]) == {"ik_direction", "planner_budget", "other_object",
+                                         "approach_blocked", "reach_blocked", "shelf_placement"}
+    step = result["steps"][0]
+    assert step["kind"] == "pick" and step["planned_object"] == step["object"]
+    assert isinstance(step["recoveries"], list)
+
+
+def test_run_prints_each_step_before_the_next_one_is_planned() -> None:
+    import subprocess
+    import time
+
+    scene = str(SCENES_DIR / "default.json")
+    proc = subprocess.Popen([sys.executable, "-m", "tamp.cli", "run", scene, "--kinematic"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = []
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        seen.append((time.monotonic(), line))
+    proc.wait(timeout=120)
+    steps = [t for t, line in seen if line.lstrip().startswith("step ")]
+    summary = [t for t, line in seen if "relocations" in line and "success" in line]
+    assert proc.returncode == 0, proc.stderr.read()
+    assert len(steps) >= 2 and summary
+    # a line per step as it happens: they arrive spread out, not all at the end
+    assert steps[-1] - steps[0] > 0.5
+    assert summary[0] - steps[0] > 0.5
