@@ -184,3 +184,15 @@ def test_gaussian_counts_refuted_free_claims_and_still_succeeds() -> None:
 def test_unknown_method_is_rejected_with_the_known_names() -> None:
     with pytest.raises(ValueError, match="known: vfh, baseline, gaussian, optimal"):
         get_method("astar")
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_a_layout_made_once_gives_the_same_plan_and_one_of_another_scene_is_refused(
+        method: str) -> None:
+    scene = scenes(8, range(1))[0]
+    first = scene.objects[0]
+    other = scene.with_objects((first.moved(first.x + 0.001, first.y), *scene.objects[1:]))
+    layout = Layout.from_scene(scene)
+    assert signature(get_method(method)(scene, layout=layout)) == signature(plan(scene, method))
+    with pytest.raises(ValueError, match="another scene"):
+        get_method(method)(other, layout=layout)

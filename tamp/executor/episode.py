@@ -177,13 +177,14 @@ class _Episode:
                 scene = self.observe()
             except SceneError as exc:
                 return EpisodeFailure(FailureKind.TARGET_LOST, target, str(exc))
-            plan = self.method(scene)
+            layout = Layout.from_scene(scene)
+            plan = self.method(scene, layout=layout)
             if not self.initial_plan and plan.relocations:
                 self.initial_plan = plan.relocations
             if not plan.feasible:
                 self.planning_s += time.perf_counter() - t0
                 return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
-            policy = RoundPolicy(scene, Layout.from_scene(scene), plan,
+            policy = RoundPolicy(scene, layout, plan,
                                  History(tuple(self.relocated), tuple(self.free_slots)),
                                  self.method, self.options.policy)
             found = self._plan_round(scene, policy)

@@ -44,6 +44,6 @@ def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: froze
     return None
 
 
-def plan_baseline(scene: Scene) -> Plan:
+def plan_baseline(scene: Scene, *, layout: Layout | None = None) -> Plan:
     """Plan with the straight-line baseline."""
-    return plan_with(scene, choose_baseline, "baseline")
+    return plan_with(scene, choose_baseline, "baseline", layout)

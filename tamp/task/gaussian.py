@@ -76,7 +76,8 @@ def choose_gaussian(options: GaussianOptions, layout: Layout, i: int, present: n
                   histogram=histogram)
 
 
-def plan_gaussian(scene: Scene, options: GaussianOptions | None = None) -> Plan:
+def plan_gaussian(scene: Scene, options: GaussianOptions | None = None, *,
+                  layout: Layout | None = None) -> Plan:
     """Plan with the Gaussian-density method."""
     chooser = partial(choose_gaussian, options or GaussianOptions())
-    return plan_with(scene, chooser, "gaussian")
+    return plan_with(scene, chooser, "gaussian", layout)

@@ -129,6 +129,26 @@ class Layout:
         return np.ones(self.n, dtype=bool)
 
 
+def layout_for(scene: Scene, layout: Layout | None = None) -> Layout:
+    """``layout`` if given (it must be ``scene``'s), else a new one.
+
+    Raises
+    ------
+    ValueError
+        ``layout`` was made from another scene.
+    """
+    if layout is None:
+        return Layout.from_scene(scene)
+    same = (layout.ids == scene.ids and layout.ids[layout.target] == scene.target
+            and layout.gripper_radius == scene.robot.gripper_radius
+            and np.array_equal(layout.world_xy,
+                               np.array([(o.x, o.y) for o in scene.objects]).reshape(-1, 2))
+            and np.array_equal(layout.radius, [o.radius for o in scene.objects]))
+    if not same:
+        raise ValueError("the layout given was made from another scene")
+    return layout
+
+
 def wrap(angle: np.ndarray | float) -> np.ndarray | float:
     """Wrap angles (rad) to [-pi, pi)."""
     return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi

@@ -1,22 +1,31 @@
-"""The task-layer methods behind one interface: ``Scene -> Plan``."""
+"""The task-layer methods behind one interface: ``Scene -> Plan``.
+
+Every method also takes the scene's :class:`~tamp.task.geometry.Layout` as ``layout=`` when the
+caller has made it already (the executor makes one per observation).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from typing import Protocol
 
 from tamp.scene import Scene
 from tamp.task.baseline import plan_baseline
 from tamp.task.gaussian import plan_gaussian
+from tamp.task.geometry import Layout
 from tamp.task.plan import Plan
 from tamp.task.vfh import plan_vfh
 
-Method = Callable[[Scene], Plan]
+
+class Method(Protocol):
+    """A task-layer method."""
+
+    def __call__(self, scene: Scene, *, layout: Layout | None = None) -> Plan: ...
 
 
-def _plan_optimal(scene: Scene) -> Plan:
+def _plan_optimal(scene: Scene, *, layout: Layout | None = None) -> Plan:
     from tamp.task.optimal import plan_optimal
 
-    return plan_optimal(scene)
+    return plan_optimal(scene, layout=layout)
 
 
 METHODS: dict[str, Method] = {

@@ -70,7 +70,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tamp.scene import Scene
-from tamp.task.geometry import MIN_FREE_WIDTH, Layout, obstacle_intervals, open_window
+from tamp.task.geometry import (
+    MIN_FREE_WIDTH,
+    Layout,
+    layout_for,
+    obstacle_intervals,
+    open_window,
+)
 from tamp.task.picks import pick
 from tamp.task.plan import Plan
 
@@ -427,7 +433,8 @@ def _parents(order: list[int], committer: dict[int, int], target: int) -> dict[i
     return parents
 
 
-def plan_optimal(scene: Scene, options: OptimalOptions = OptimalOptions()) -> Plan:
+def plan_optimal(scene: Scene, options: OptimalOptions = OptimalOptions(), *,
+                 layout: Layout | None = None) -> Plan:
     """Fewest relocations that make the target accessible, each relocation possible in turn.
 
     Parameters
@@ -448,7 +455,7 @@ def plan_optimal(scene: Scene, options: OptimalOptions = OptimalOptions()) -> Pl
         out needs an object that can never leave, or when no order of removals frees it.
     """
     start = time.perf_counter()
-    layout = Layout.from_scene(scene)
+    layout = layout_for(scene, layout)
     t = layout.target
     target_id = layout.ids[t]
 

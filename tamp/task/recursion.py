@@ -25,7 +25,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tamp.scene import Scene
-from tamp.task.geometry import Layout, free_intervals, in_intervals, is_accessible, trapped
+from tamp.task.geometry import (
+    Layout,
+    free_intervals,
+    in_intervals,
+    is_accessible,
+    layout_for,
+    trapped,
+)
 from tamp.task.picks import pick
 from tamp.task.plan import Decision, Histogram, Plan
 
@@ -123,10 +130,14 @@ class _Run:
         return True
 
 
-def plan_with(scene: Scene, chooser: Chooser, method: str) -> Plan:
-    """Run the shared recursion with ``chooser`` on ``scene`` and return the Plan."""
+def plan_with(scene: Scene, chooser: Chooser, method: str, layout: Layout | None = None
+              ) -> Plan:
+    """Run the shared recursion with ``chooser`` on ``scene`` and return the Plan.
+
+    ``layout`` is ``scene``'s layout when the caller has it already (one per observation).
+    """
     t0 = time.perf_counter()
-    layout = Layout.from_scene(scene)
+    layout = layout_for(scene, layout)
     run = _Run(layout, chooser)
     if layout.target in run.trapped:
         return Plan(method=method, target=scene.target, decisions=(), feasible=False,

@@ -69,6 +69,6 @@ def choose_vfh(layout: Layout, i: int, present: np.ndarray, excluded: frozenset[
                   blockers=tuple(view.owners[blocking].tolist()), histogram=histogram)
 
 
-def plan_vfh(scene: Scene) -> Plan:
+def plan_vfh(scene: Scene, *, layout: Layout | None = None) -> Plan:
     """Plan with the modified VFH+ (parameter-free)."""
-    return plan_with(scene, choose_vfh, "vfh")
+    return plan_with(scene, choose_vfh, "vfh", layout)
