@@ -1,6 +1,6 @@
 """vfh-tamp: task and motion planning for grasping a target in clutter.
 
-The layers (DESIGN.md): :mod:`tamp.scene` (the immutable input), :mod:`tamp.task` (planar,
+Layers (docs/design.md#layers): :mod:`tamp.scene` (the immutable input), :mod:`tamp.task` (planar,
 numpy-only obstacle selection), the motion layer (robot, simulated world, OMPL) and the executor.
 """
 

@@ -1,4 +1,4 @@
-"""Seeded random scenes: the benchmark instances of DESIGN.md ("Benchmark protocol").
+"""Seeded random scenes: the benchmark instances of docs/design.md ("Benchmark protocol").
 
 Objects are cylinders with diameters drawn from U(6, 7.5) cm, placed one after the other by
 uniform rejection sampling (a candidate centre is drawn uniformly where the whole footprint lies
@@ -51,7 +51,7 @@ _BATCH = 32
 
 @dataclass(frozen=True)
 class GeneratorOptions:
-    """What :func:`generate` draws. Defaults are the paper's instances (DESIGN.md).
+    """What :func:`generate` draws; defaults: the paper's (docs/design.md, "Benchmark protocol").
 
     Attributes
     ----------

@@ -1,7 +1,7 @@
 """The exact accessibility test agrees with dense angular sampling by an independent checker.
 
 The reference checker below shares no code with :mod:`tamp.task.geometry`. It tests one world
-direction phi at a time, straight from the model in DESIGN.md:
+direction phi at a time, straight from the model in docs/design.md ("Exact accessibility"):
 
 * obstacle j (C-space radius R = r_i + r_s + r_j + r_g) blocks the ray from object i's centre
   along u = (cos phi, sin phi) iff it lies ahead (dot(c_j - c_i, u) > 0) and the ray passes
@@ -39,7 +39,7 @@ EDGE = 1e-9
 
 
 def reference_free(scene: Scene, i: int, theta: np.ndarray) -> np.ndarray:
-    """Free mask of approach-frame directions theta (rad) of object i, by the DESIGN.md model."""
+    """Free mask of approach-frame directions theta (rad) of object i, by docs/design.md's model."""
     objects = scene.objects
     target = objects[i]
     x0, y0 = target.x, target.y

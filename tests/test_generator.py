@@ -1,4 +1,4 @@
-"""Specifications of the random scene generator (DESIGN.md, benchmark protocol)."""
+"""Specifications of the random scene generator (docs/design.md, "Benchmark protocol")."""
 
 from __future__ import annotations
 

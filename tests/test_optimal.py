@@ -1,4 +1,4 @@
-"""Specification of the ``optimal`` task-layer method (DESIGN.md, "The task layer")."""
+"""Specification of the ``optimal`` task-layer method (docs/design.md, "Optimal")."""
 
 from __future__ import annotations
 

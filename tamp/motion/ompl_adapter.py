@@ -1,6 +1,6 @@
 """Collision-free joint-space paths from OMPL, driven by plain Python callables.
 
-This is the only module of the project that imports :mod:`ompl` (DESIGN.md). Callers pass a
+The only module of the project that imports :mod:`ompl` (docs/design.md, "Layers"). Callers pass a
 validity function ``is_valid(q: ndarray) -> bool`` and joint bounds; nothing here knows about
 pybullet, robots or scenes (the motion-planners style: planners take callables).
 
@@ -50,7 +50,7 @@ not verified.
 
 Why the caller needs a collision margin
 ---------------------------------------
-A discrete check cannot see a collision shorter than one step. Measured here (DESIGN.md):
+A discrete check cannot see a collision shorter than one step. Measured (docs/design.md, "Margins"):
 BITstar and AORRTC paths re-checked at 0.01 rad grazed obstacles by 0.05-0.13 mm. The
 time parameterisation also rounds corners by up to its ``corner_tolerance``
 (:mod:`tamp.motion.timing`). The validity function should therefore inflate geometry by a few

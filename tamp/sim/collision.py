@@ -31,7 +31,7 @@ The margin
 ----------
 A configuration is invalid when two checked parts are closer than ``margin`` (default
 :data:`DEFAULT_MARGIN` = 3 mm), not only when they touch: asymptotically optimal planners
-graze obstacles by a tenth of a millimetre (DESIGN.md), and the margin absorbs that as well as
+graze obstacles by 0.1 mm (docs/design.md, "Margins"), and the margin absorbs that as well as
 interpolation between checked states.
 
 Semantics: a snapshot of the obstacles

@@ -10,8 +10,8 @@ counter-clockwise, which seen from the object looking at the robot is the robot'
 side). The world direction, counter-clockwise from +x, is ``phi = phi0 + theta`` with ``phi0`` from
 :func:`base_bearing`. The workspace cone is ``|theta| <= half_angle``.
 
-The blocking model (DESIGN.md, task layer)
-------------------------------------------
+The blocking model (docs/design.md, "Exact accessibility")
+---------------------------------------------------------
 * Obstacle j blocks object i in the open interval ``beta_j +- gamma_j`` with
   ``R_ij = r_i + r_s + r_j + r_g`` and ``gamma_j = asin(R_ij / d_ij)``. When ``d_ij <= R_ij``
   (touching neighbours) ``gamma_j`` is clamped to 90 deg: the neighbour blocks the half-plane

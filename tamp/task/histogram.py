@@ -1,7 +1,7 @@
 """The 1-degree sector grid over the workspace cone, shared by ``vfh`` and ``gaussian``.
 
 A sector is *closed* when no pull-out through it is possible right now whatever the method
-removes: the walls close it (DESIGN.md, open point 6), or an object that may not be removed for
+removes: the walls close it (docs/design.md, "Walls"), or an object that may not be removed for
 this sub-target covers it (an ancestor, a wall-trapped object, an object put aside). Closed
 sectors carry a value larger than any sum of obstacle magnitudes, so the argmin never lands
 there and no obstacle is ever chosen because of a wall.
