@@ -5,8 +5,9 @@ standing on the shelf floor. Units are metres and degrees; the world frame is ri
 the shelf floor at z = 0, x running to the robot's right across the opening, y running from the
 opening into the shelf and z up. The shelf interior spans x in [0, width] and y in [0, depth].
 
-The contract is documented in ``docs`` of the README ("Scene files"). Loading validates every
-rule and raises :class:`SceneError` with one message that names the offending object or key.
+The contract is documented in docs/design.md ("Scene contract") and the README ("Scene files").
+Loading validates every rule and raises :class:`SceneError` with one message that names the
+offending object or key.
 """
 
 from __future__ import annotations

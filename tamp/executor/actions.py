@@ -79,7 +79,7 @@ class FailureKind(StrEnum):
     TASK_INFEASIBLE = "task_infeasible"
     """The task layer finds no plan (the walls trap the target)."""
     NO_CANDIDATE = "no_candidate"
-    """Every accessible pick of the plan was set aside after failing."""
+    """The round had no pick to try: none of the plan's picks is accessible now."""
 
     @classmethod
     def of_stage(cls, stage: Stage) -> FailureKind:

@@ -77,7 +77,7 @@ class EpisodeOptions:
     policy : PolicyOptions
         The recovery policy's knobs (directions tried, search cone, shelf spots).
     max_picks : int
-        Pick attempts before the episode gives up (``step_limit``).
+        Executed picks after which the episode gives up (``step_limit``).
     staging_slots : int | None
         Staging-table slots in use (``None``: all of them). Fewer slots make relocated
         obstacles go into the shelf sooner (tests, small tables).
@@ -192,8 +192,7 @@ class _Episode:
             self.planning_s += plan_time_s
             if found is None:
                 return policy.failure or EpisodeFailure(
-                    FailureKind.NO_CANDIDATE, None,
-                    "every accessible pick failed in the arm's reach")
+                    FailureKind.NO_CANDIDATE, None, "none of the plan's picks is accessible now")
             policy.accept(found)
             self._execute(found, policy, plan, plan_time_s)
             if found.action.object == target:

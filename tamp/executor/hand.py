@@ -1,11 +1,11 @@
 """The real hand's planar footprint at a side grasp, to choose directions the fingers clear.
 
 The task layer sweeps a disc of radius r_g (0.035 m) along the pull-out corridor, and clamps the
-enlargement angle of a touching neighbour to 90 deg (docs/design.md, point 1): a neighbour
-beside the object then blocks only the half-plane facing it, and the direction at 90 deg from it
-counts as free. The preshaped 3-finger hand is wider: its fingertips spread 73.4 mm to either
-side of the object's axis and reach 35 mm beyond it (``GraspOptions.fingertips``), so that
-neighbour is hit.
+enlargement angle of a touching neighbour to 90 deg (docs/design.md, "Touching neighbours"): a
+neighbour beside the object then blocks only the half-plane facing it, and the direction at 90
+deg from it counts as free. The preshaped 3-finger hand is wider: its fingertips spread 73.4 mm
+to either side of the object's axis and reach 35 mm beyond it (``GraspOptions.fingertips``), so
+that neighbour is hit.
 
 In the grasp frame of object o pulled out along u (``a`` along the hand axis -u, positive beyond
 the object's centre; ``b`` sideways), the hand and the arm behind it occupy the half-strip

@@ -49,7 +49,7 @@ BACK_CLEARANCE_STEPS = (0.0, 0.012, 0.024)
 
 @dataclass
 class Faults:
-    """Failures injected on purpose, to drill the recoveries (tests, ``--inject``).
+    """Failures injected on purpose, to drill the recoveries (``EpisodeOptions.faults``).
 
     Attributes
     ----------

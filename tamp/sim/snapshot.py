@@ -4,7 +4,7 @@ Planners work on a planning world, a twin of the executed world (:meth:`World.tw
 :func:`copy_state` brings to the executed world's state at each observation. Within it, a query
 that moves anything (IK moves the arm, a put-down stands the object at its site) runs inside
 :meth:`tamp.sim.world.World.preserved`, which takes a snapshot and restores it afterwards, so
-one query never sees another's leftovers (docs/design.md, "The executor").
+one query never sees another's leftovers (docs/design.md, "Planning world").
 
 A :class:`WorldSnapshot` holds every robot joint (arm and fingers: position and velocity),
 every object's pose and velocity, which objects exist (with their scene description, so an
