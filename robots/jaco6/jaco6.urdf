@@ -2,7 +2,7 @@
 <!--
   jaco6: a Kinova JACO2-like 6-DOF arm (j2n6s300 kinematics) with a 3-finger KG-3-like hand.
 
-  Written for vfh-tamp from the facts in docs/jaco-facts.md (joint origins, limits, velocities,
+  Written for vfh-tamp from the facts in docs/jaco.md (joint origins, limits, velocities,
   efforts, masses, bounding sizes of the official meshes). No third-party file was copied:
   every shape is a primitive, and each visual equals its collision shape.
 
