@@ -23,9 +23,9 @@ from tamp.robots import (
 )
 from tamp.robots.registry import ROBOTS_DIR_ENV
 
-HOME_EE_PUBLISHED = np.array([0.213, -0.257, 0.507])  # m, base frame, "about" (jaco-facts.md)
+HOME_EE_PUBLISHED = np.array([0.213, -0.257, 0.507])  # m, base frame, "about" (docs/jaco.md)
 FK_SAMPLES = 50
-# jaco-facts.md: the URDF chain and the DH chain agree to within 0.2 mm (the brief asks 1 mm)
+# docs/jaco.md: the URDF chain and the DH chain agree to within 0.2 mm (the brief asks 1 mm)
 FK_POSITION_TOLERANCE = 0.2e-3  # m
 FK_ROTATION_TOLERANCE = 0.1  # deg
 FK_SEED = 20240611
