@@ -11,6 +11,7 @@ from tamp.generator import GeneratorOptions, generate
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.task.gaussian import GaussianOptions, plan_gaussian
 from tamp.task.geometry import Layout, free_intervals, is_accessible, wrap
+from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import METHODS, get_method, plan
 from tamp.task.plan import Plan
 from tamp.task.sweep import min_blockers
@@ -23,9 +24,9 @@ def scenes(n: int, seeds: range) -> list[Scene]:
     return [generate(GeneratorOptions(n=n), seed) for seed in seeds]
 
 
-def replay(scene: Scene, result: Plan) -> None:
-    """Assert the plan is physically executable under the exact test, in its order."""
-    layout = Layout.from_scene(scene)
+def replay(scene: Scene, result: Plan, hand: HandModel = DISC) -> None:
+    """Assert the plan is physically executable under the exact test for ``hand``, in order."""
+    layout = Layout.from_scene(scene, hand)
     present = layout.all_present()
     assert result.feasible, result.reason
     assert result.decisions[-1].object == scene.target
@@ -196,3 +197,20 @@ def test_a_layout_made_once_gives_the_same_plan_and_one_of_another_scene_is_refu
     assert signature(get_method(method)(scene, layout=layout)) == signature(plan(scene, method))
     with pytest.raises(ValueError, match="another scene"):
         get_method(method)(other, layout=layout)
+
+
+#: The preshaped JACO hand's footprint at 0.5 rad (as measured before the fitted opening).
+ROBOT_HAND = HandModel("robot", radii=(0.0375,), half_width=(0.077,), reach=(0.039,),
+                       closed_half_width=(0.051,), closed_reach=(0.047,), stop_short=0.03)
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_pick_is_free_under_the_robot_hand_when_the_plan_is_for_it(method: str) -> None:
+    planned = 0
+    for scene in scenes(8, range(10)):
+        result = plan(scene, method, hand=ROBOT_HAND)
+        assert result.hand == "robot"
+        if result.feasible:
+            replay(scene, result, ROBOT_HAND)
+            planned += 1
+    assert planned >= 5  # the robot hand leaves most of these scenes retrievable

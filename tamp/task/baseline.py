@@ -20,6 +20,7 @@ from tamp.task.geometry import (
     obstacle_intervals,
     preferred_direction,
 )
+from tamp.task.hand import DISC, HandModel
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with
 
@@ -28,7 +29,7 @@ def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: froze
                     ) -> Choice | None:
     """Remove the blocker of the line to the base nearest the robot, or leave along it."""
     owners, beta, gamma, _ = obstacle_intervals(layout, i, present)
-    blockers = owners[np.abs(beta) <= gamma]
+    blockers = np.unique(owners[np.abs(beta) <= gamma])  # a wrapped copy never doubles one
     if blockers.size == 0:
         if is_direction_free(layout, i, present, 0.0):
             return Choice(theta=0.0, claims_free=True)
@@ -44,6 +45,7 @@ def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: froze
     return None
 
 
-def plan_baseline(scene: Scene, *, layout: Layout | None = None) -> Plan:
+def plan_baseline(scene: Scene, *, layout: Layout | None = None,
+                  hand: HandModel = DISC) -> Plan:
     """Plan with the straight-line baseline."""
-    return plan_with(scene, choose_baseline, "baseline", layout)
+    return plan_with(scene, choose_baseline, "baseline", layout, hand)

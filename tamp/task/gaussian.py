@@ -23,6 +23,7 @@ import numpy as np
 
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, wrap
+from tamp.task.hand import DISC, HandModel
 from tamp.task.histogram import sector_view
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with
@@ -55,8 +56,10 @@ def choose_gaussian(options: GaussianOptions, layout: Layout, i: int, present: n
     """One Gaussian-density decision for sub-target i."""
     view = sector_view(layout, i, present, excluded)
     if view.owners.size:
-        sigma = options.sigma_scale * view.gamma
-        offset = wrap(view.sectors[:, None] - view.beta[None, :])
+        # one Gaussian per obstacle: a wrapped copy (robot hand) would count it twice
+        _, first = np.unique(view.owners, return_index=True)
+        sigma = options.sigma_scale * view.gamma[first]
+        offset = wrap(view.sectors[:, None] - view.beta[first][None, :])
         density = np.exp(-0.5 * (offset / sigma[None, :]) ** 2).sum(axis=1)
     else:
         density = np.zeros(view.sectors.size)
@@ -77,7 +80,7 @@ def choose_gaussian(options: GaussianOptions, layout: Layout, i: int, present: n
 
 
 def plan_gaussian(scene: Scene, options: GaussianOptions | None = None, *,
-                  layout: Layout | None = None) -> Plan:
+                  layout: Layout | None = None, hand: HandModel = DISC) -> Plan:
     """Plan with the Gaussian-density method."""
     chooser = partial(choose_gaussian, options or GaussianOptions())
-    return plan_with(scene, chooser, "gaussian", layout)
+    return plan_with(scene, chooser, "gaussian", layout, hand)

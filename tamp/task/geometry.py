@@ -27,11 +27,12 @@ The blocking model (docs/design.md, "Exact accessibility")
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from tamp.scene import Scene
+from tamp.task.hand import DISC, HandModel, hand_half_angles
 
 #: A free interval narrower than this (rad) does not count: 1e-9 rad is 0.5 nm at 0.5 m.
 MIN_FREE_WIDTH = 1e-9
@@ -74,6 +75,13 @@ class Layout:
         Enlargement half-angle asin(R_ij / d_ij), clamped to pi/2 when d_ij <= R_ij (rad).
     window : ndarray, shape (N, 2)
         Each object's open window: the cone intersected with the wall window (rad).
+    hand : HandModel
+        The hand the intervals are for: the paper's disc (``gamma = asin(R_ij / d_ij)``) or
+        the robot's footprint (:mod:`tamp.task.hand`), whose near field can close more than
+        the half-plane facing a neighbour (``gamma`` up to pi).
+    corridor : ndarray, shape (N,)
+        Half-width c_i of the corridor each object leaves through (m): r_i + r_s + r_g for
+        the disc, the hand's strip half-width for the robot's hand.
     """
 
     ids: tuple[str, ...]
@@ -90,9 +98,12 @@ class Layout:
     beta: np.ndarray
     gamma: np.ndarray
     window: np.ndarray
+    hand: HandModel = DISC
+    corridor: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
-    def from_scene(cls, scene: Scene) -> Layout:
+    def from_scene(cls, scene: Scene, hand: HandModel = DISC) -> Layout:
+        """The layout of ``scene`` for ``hand`` (default the paper's disc)."""
         world_xy = np.array([(o.x, o.y) for o in scene.objects], dtype=float).reshape(-1, 2)
         radius = np.array([o.radius for o in scene.objects], dtype=float)
         base_xy = np.array(scene.robot.base, dtype=float)
@@ -103,19 +114,26 @@ class Layout:
         delta = world_xy[None, :, :] - world_xy[:, None, :]
         distance = np.hypot(delta[..., 0], delta[..., 1])
         beta = wrap(np.arctan2(delta[..., 1], delta[..., 0]) - phi0[:, None])
-        reach = radius[:, None] + r_s + r_g + radius[None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gamma = np.arcsin(np.where(distance > reach, reach / distance, 1.0))
-        window = np.array([_open_window(x0, y0, r + r_s + r_g, scene.shelf.width, p, half_angle)
-                           for (x0, y0), r, p in zip(world_xy.tolist(), radius.tolist(),
+        if hand.is_disc:
+            corridor = radius + r_s + r_g
+            reach = corridor[:, None] + radius[None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                gamma = np.arcsin(np.where(distance > reach, reach / distance, 1.0))
+        else:
+            corridor = hand.strip_half_width(radius)
+            gamma = hand_half_angles(hand, radius[:, None], distance, radius[None, :])
+            np.fill_diagonal(gamma, 0.0)
+        window = np.array([_open_window(x0, y0, c, scene.shelf.width, p, half_angle)
+                           for (x0, y0), c, p in zip(world_xy.tolist(), corridor.tolist(),
                                                      phi0.tolist(), strict=True)]).reshape(-1, 2)
-        arrays = (world_xy, radius, base_xy, phi0, distance, beta, gamma, window)
+        arrays = (world_xy, radius, base_xy, phi0, distance, beta, gamma, window, corridor)
         for a in arrays:
             a.flags.writeable = False
         return cls(ids=scene.ids, world_xy=world_xy, radius=radius, base_xy=base_xy,
                    gripper_radius=r_g, safety_margin=r_s, half_angle=half_angle,
                    shelf_width=scene.shelf.width, target=scene.ids.index(scene.target),
-                   phi0=phi0, distance=distance, beta=beta, gamma=gamma, window=window)
+                   phi0=phi0, distance=distance, beta=beta, gamma=gamma, window=window,
+                   hand=hand, corridor=corridor)
 
     @property
     def n(self) -> int:
@@ -129,8 +147,8 @@ class Layout:
         return np.ones(self.n, dtype=bool)
 
 
-def layout_for(scene: Scene, layout: Layout | None = None) -> Layout:
-    """``layout`` if given (it must be ``scene``'s), else a new one.
+def layout_for(scene: Scene, layout: Layout | None = None, hand: HandModel = DISC) -> Layout:
+    """``layout`` if given (it must be ``scene``'s, for ``hand``), else a new one.
 
     Raises
     ------
@@ -138,8 +156,9 @@ def layout_for(scene: Scene, layout: Layout | None = None) -> Layout:
         ``layout`` was made from another scene.
     """
     if layout is None:
-        return Layout.from_scene(scene)
-    same = (layout.ids == scene.ids and layout.ids[layout.target] == scene.target
+        return Layout.from_scene(scene, hand)
+    same = (layout.hand == hand and layout.ids == scene.ids
+            and layout.ids[layout.target] == scene.target
             and layout.gripper_radius == scene.robot.gripper_radius
             and np.array_equal(layout.world_xy,
                                np.array([(o.x, o.y) for o in scene.objects]).reshape(-1, 2))
@@ -165,8 +184,8 @@ def to_world_deg(layout: Layout, i: int, theta: float) -> float:
 
 
 def corridor_half_width(layout: Layout, i: int) -> float:
-    """Half-width c = r_i + r_s + r_g (m) of the corridor object i leaves through."""
-    return float(layout.radius[i]) + layout.safety_margin + layout.gripper_radius
+    """Half-width c (m) of the corridor object i leaves through (``Layout.corridor``)."""
+    return float(layout.corridor[i])
 
 
 def obstacle_intervals(layout: Layout, i: int, present: np.ndarray
@@ -184,17 +203,31 @@ def obstacle_intervals(layout: Layout, i: int, present: np.ndarray
     Returns
     -------
     owners : ndarray of int
-        Obstacle indices, in index order.
+        Obstacle indices, in index order; then, for the robot's hand only, once more each
+        obstacle whose interval is wider than a half-plane (its wrapped copy).
     beta, gamma : ndarray
         Bearing of each obstacle in the approach frame of i, and its enlargement half-angle
-        (rad, at most pi/2): obstacle m blocks the open interval ``beta[m] +- gamma[m]``.
+        (rad; at most pi/2 for the disc, up to pi for the hand): entry m blocks the open
+        interval ``beta[m] +- gamma[m]``. A copy's bearing is shifted by 2 pi; the two never
+        overlap, so a direction is blocked by each obstacle at most once.
     distance : ndarray
         Centre distance d_ij (m).
     """
     mask = present.copy()
     mask[i] = False
     owners = np.flatnonzero(mask)
-    return owners, layout.beta[i, owners], layout.gamma[i, owners], layout.distance[i, owners]
+    beta, gamma = layout.beta[i, owners], layout.gamma[i, owners]
+    distance = layout.distance[i, owners]
+    # An interval wider than a half-plane (the robot hand's near field) can wrap round past
+    # +-pi into the cone from the other side: that part is its copy shifted by 2 pi.
+    wraps = gamma > math.pi / 2
+    if wraps.any():
+        shift = np.where(beta[wraps] > 0.0, -2.0 * math.pi, 2.0 * math.pi)
+        owners = np.concatenate([owners, owners[wraps]])
+        beta = np.concatenate([beta, beta[wraps] + shift])
+        gamma = np.concatenate([gamma, gamma[wraps]])
+        distance = np.concatenate([distance, distance[wraps]])
+    return owners, beta, gamma, distance
 
 
 def _wall_window(x0: float, y0: float, c: float, width: float, phi0: float
@@ -225,16 +258,17 @@ def wall_window(layout: Layout, i: int) -> tuple[float, float]:
                         base_bearing(layout, i))
 
 
-def leaves_between_walls(scene: Scene, object_id: str, phi: np.ndarray | float
-                         ) -> np.ndarray | bool:
+def leaves_between_walls(scene: Scene, object_id: str, phi: np.ndarray | float,
+                         hand: HandModel = DISC) -> np.ndarray | bool:
     """Whether object ``object_id`` pulled out along world direction(s) ``phi`` (rad) clears the
-    side walls: the rule of :func:`wall_window`, with the scene's corridor half-width
-    ``c = r + r_s + r_g``.
+    side walls: the rule of :func:`wall_window`, with the corridor half-width of ``hand``
+    (``c = r + r_s + r_g`` for the disc).
 
     Returns a bool for a scalar ``phi``, a boolean array otherwise.
     """
     obj = scene.object(object_id)
-    c = obj.radius + scene.safety_margin + scene.robot.gripper_radius
+    c = (obj.radius + scene.safety_margin + scene.robot.gripper_radius if hand.is_disc
+         else float(hand.strip_half_width(obj.radius)))
     lo, hi = _wall_window(obj.x, obj.y, c, scene.shelf.width, 0.0)
     world = np.mod(np.asarray(phi, dtype=float), 2.0 * math.pi)
     inside = (lo <= world) & (world <= hi)

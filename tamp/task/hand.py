@@ -107,3 +107,73 @@ class HandModel:
 
 #: The paper's model.
 DISC = HandModel()
+
+
+def blocked_half_angle(distance: ArrayLike, other_radius: ArrayLike, reach: ArrayLike,
+                       half_width: ArrayLike) -> NDArray[np.float64]:
+    """Half-angle (rad) of the pull-out directions in which one footprint rectangle hits a disc.
+
+    Object i leaves along u; the rectangle ``a < reach, |b| < half_width`` (``a`` along -u,
+    beyond i's axis; ``b`` sideways) runs back to the robot. A disc of radius ``other_radius``
+    whose centre is ``distance`` from i's axis is hit when its bearing lies within the returned
+    angle of u: the Minkowski sum of the rectangle and the disc (a half-strip with rounded
+    corners, convex, holding i's axis) meets the circle of radius ``distance`` there. Computed
+    exactly from the circle's crossings with the three pieces of that boundary (the strip's
+    side, its rounded corner, its far end): the crossing farthest round from u bounds the set.
+    Where the hit set is two arcs (a disc just beside the strip, reached again by the corner),
+    the gap between them is counted as hit: never clearer than the footprint.
+
+    Parameters
+    ----------
+    distance, other_radius : array_like
+        Centre distance d (m, > 0) and the disc's radius (m).
+    reach, half_width : array_like
+        The rectangle, reach already shortened by any stop-short (m).
+
+    Returns
+    -------
+    ndarray
+        In [0, pi]; pi when the disc is hit in every direction.
+    """
+    d, rj, reach_, hw = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
+                                              (distance, other_radius, reach, half_width)))
+    side = hw + rj
+    end = reach_ + rj
+    best = np.full(d.shape, -np.inf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # the strip's side, b = hw + rj, where a <= reach
+        s = np.sqrt(d * d - side * side)
+        for a in (-s, s):
+            ok = (d >= side) & (a <= reach_)
+            best = np.where(ok, np.maximum(best, np.arctan2(side, -a)), best)
+        # the far end, a = reach + rj, where |b| <= hw
+        b = np.sqrt(d * d - end * end)
+        ok = (d >= np.abs(end)) & (b <= hw)
+        best = np.where(ok, np.maximum(best, np.arctan2(b, -end)), best)
+        # the rounded corner: the circle of radius rj about (reach, hw), where a >= reach and
+        # b >= hw
+        centre = np.hypot(reach_, hw)
+        x = (d * d - rj * rj + centre * centre) / (2.0 * centre)
+        h = np.sqrt(d * d - x * x)
+        ea, eb = reach_ / centre, hw / centre
+        for sign in (-1.0, 1.0):
+            a = x * ea - sign * h * eb
+            b = x * eb + sign * h * ea
+            ok = (d * d >= x * x) & (a >= reach_ - 1e-12) & (b >= hw - 1e-12) & (centre > 0)
+            best = np.where(ok, np.maximum(best, np.arctan2(b, -a)), best)
+    # no crossing: the whole circle lies inside (the direction straight at the disc always
+    # hits, the strip running back to the robot)
+    return np.where(np.isfinite(best), best, np.pi)
+
+
+def hand_half_angles(hand: HandModel, radius: ArrayLike, distance: ArrayLike,
+                     other_radius: ArrayLike) -> NDArray[np.float64]:
+    """Half-angle (rad) of the directions in which the hand, grasping an object of ``radius``,
+    hits a neighbour of ``other_radius`` at ``distance``: the union over its rectangles, each
+    shortened by the allowed stop-short (only what no stop-short clears counts)."""
+    out = None
+    for reach, half_width in hand.rectangles(radius):
+        gamma = blocked_half_angle(distance, other_radius, reach - hand.stop_short, half_width)
+        out = gamma if out is None else np.maximum(out, gamma)
+    assert out is not None
+    return out

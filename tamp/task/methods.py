@@ -1,7 +1,8 @@
 """The task-layer methods behind one interface: ``Scene -> Plan``.
 
-Every method also takes the scene's :class:`~tamp.task.geometry.Layout` as ``layout=`` when the
-caller has made it already (the executor makes one per observation).
+Every method also takes the hand model it plans for as ``hand=`` (:mod:`tamp.task.hand`; the
+paper's disc by default) and the scene's :class:`~tamp.task.geometry.Layout` for that hand as
+``layout=`` when the caller has made it already (the executor makes one per observation).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from tamp.scene import Scene
 from tamp.task.baseline import plan_baseline
 from tamp.task.gaussian import plan_gaussian
 from tamp.task.geometry import Layout
+from tamp.task.hand import DISC, HandModel
 from tamp.task.plan import Plan
 from tamp.task.vfh import plan_vfh
 
@@ -19,13 +21,15 @@ from tamp.task.vfh import plan_vfh
 class Method(Protocol):
     """A task-layer method."""
 
-    def __call__(self, scene: Scene, *, layout: Layout | None = None) -> Plan: ...
+    def __call__(self, scene: Scene, *, layout: Layout | None = None,
+                 hand: HandModel = DISC) -> Plan: ...
 
 
-def _plan_optimal(scene: Scene, *, layout: Layout | None = None) -> Plan:
+def _plan_optimal(scene: Scene, *, layout: Layout | None = None, hand: HandModel = DISC
+                  ) -> Plan:
     from tamp.task.optimal import plan_optimal
 
-    return plan_optimal(scene, layout=layout)
+    return plan_optimal(scene, layout=layout, hand=hand)
 
 
 METHODS: dict[str, Method] = {
@@ -44,6 +48,6 @@ def get_method(name: str) -> Method:
         raise ValueError(f"unknown method {name!r} (known: {', '.join(METHODS)})") from None
 
 
-def plan(scene: Scene, method: str = "vfh") -> Plan:
-    """Plan the retrieval of ``scene.target`` with ``method``."""
-    return get_method(method)(scene)
+def plan(scene: Scene, method: str = "vfh", hand: HandModel = DISC) -> Plan:
+    """Plan the retrieval of ``scene.target`` with ``method`` for ``hand``."""
+    return get_method(method)(scene, hand=hand)

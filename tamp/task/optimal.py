@@ -77,6 +77,7 @@ from tamp.task.geometry import (
     obstacle_intervals,
     open_window,
 )
+from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
 from tamp.task.plan import Plan
 
@@ -434,7 +435,7 @@ def _parents(order: list[int], committer: dict[int, int], target: int) -> dict[i
 
 
 def plan_optimal(scene: Scene, options: OptimalOptions = OptimalOptions(), *,
-                 layout: Layout | None = None) -> Plan:
+                 layout: Layout | None = None, hand: HandModel = DISC) -> Plan:
     """Fewest relocations that make the target accessible, each relocation possible in turn.
 
     Parameters
@@ -455,12 +456,13 @@ def plan_optimal(scene: Scene, options: OptimalOptions = OptimalOptions(), *,
         out needs an object that can never leave, or when no order of removals frees it.
     """
     start = time.perf_counter()
-    layout = layout_for(scene, layout)
+    layout = layout_for(scene, layout, hand)
     t = layout.target
     target_id = layout.ids[t]
 
     def infeasible(reason: str, **extras: object) -> Plan:
-        return Plan(method=METHOD, target=target_id, decisions=(), feasible=False, reason=reason,
+        return Plan(method=METHOD, hand=layout.hand.kind, target=target_id, decisions=(),
+                    feasible=False, reason=reason,
                     planning_time_ms=(time.perf_counter() - start) * 1e3, extras=dict(extras))
 
     search = _Search(layout, options.max_expansions, options.doom_horizon)
@@ -509,5 +511,5 @@ def plan_optimal(scene: Scene, options: OptimalOptions = OptimalOptions(), *,
                         parent=parents.get(i))
         spent = (time.perf_counter() - tick) * 1e3 + (search_ms if i == t else 0.0)
         decisions.append(replace(decision, time_ms=spent))
-    return Plan(method=METHOD, target=target_id, decisions=tuple(decisions),
+    return Plan(method=METHOD, hand=layout.hand.kind, target=target_id, decisions=tuple(decisions),
                 planning_time_ms=(time.perf_counter() - start) * 1e3, extras=extras)

@@ -104,6 +104,9 @@ class Plan:
         Wall time of the whole plan (ms).
     failed_attempts : int
         Directions the method declared free that the exact test refuted (``gaussian``).
+    hand : str
+        The hand model planned for: ``disc`` (the paper's) or ``robot``
+        (:mod:`tamp.task.hand`).
     """
 
     method: str
@@ -113,6 +116,7 @@ class Plan:
     reason: str | None = None
     planning_time_ms: float = 0.0
     failed_attempts: int = 0
+    hand: str = "disc"
     extras: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
 
     @property
@@ -132,7 +136,7 @@ class Plan:
         record: dict[str, Any] = {}
         if scene_label is not None:
             record["scene"] = scene_label
-        record.update(method=self.method, target=self.target,
+        record.update(method=self.method, hand=self.hand, target=self.target,
                       relocations=None if self.relocations is None else list(self.relocations))
         record["decisions"] = [
             {"object": d.object, "approach_deg": round(d.approach_deg, 6),

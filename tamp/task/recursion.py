@@ -33,6 +33,7 @@ from tamp.task.geometry import (
     layout_for,
     trapped,
 )
+from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
 from tamp.task.plan import Decision, Histogram, Plan
 
@@ -130,25 +131,29 @@ class _Run:
         return True
 
 
-def plan_with(scene: Scene, chooser: Chooser, method: str, layout: Layout | None = None
-              ) -> Plan:
+def plan_with(scene: Scene, chooser: Chooser, method: str, layout: Layout | None = None,
+              hand: HandModel = DISC) -> Plan:
     """Run the shared recursion with ``chooser`` on ``scene`` and return the Plan.
 
-    ``layout`` is ``scene``'s layout when the caller has it already (one per observation).
+    ``layout`` is ``scene``'s layout for ``hand`` when the caller has it already (one per
+    observation).
     """
     t0 = time.perf_counter()
-    layout = layout_for(scene, layout)
+    layout = layout_for(scene, layout, hand)
     run = _Run(layout, chooser)
     if layout.target in run.trapped:
-        return Plan(method=method, target=scene.target, decisions=(), feasible=False,
+        return Plan(method=method, hand=layout.hand.kind, target=scene.target, decisions=(),
+                    feasible=False,
                     reason="the walls close every direction of the target's cone",
                     planning_time_ms=(time.perf_counter() - t0) * 1e3)
     while not run.retrieve(layout.target, ()):
         if not run.fallback():
-            return Plan(method=method, target=scene.target, decisions=(), feasible=False,
+            return Plan(method=method, hand=layout.hand.kind, target=scene.target, decisions=(),
+                        feasible=False,
                         reason="no object left that can be pulled out",
                         planning_time_ms=(time.perf_counter() - t0) * 1e3,
                         failed_attempts=run.failed_attempts)
-    return Plan(method=method, target=scene.target, decisions=tuple(run.decisions),
+    return Plan(method=method, hand=layout.hand.kind, target=scene.target,
+                decisions=tuple(run.decisions),
                 planning_time_ms=(time.perf_counter() - t0) * 1e3,
                 failed_attempts=run.failed_attempts)

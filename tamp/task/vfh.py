@@ -28,6 +28,7 @@ import numpy as np
 
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, preferred_direction
+from tamp.task.hand import DISC, HandModel
 from tamp.task.histogram import run_nearest_zero, sector_view
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with
@@ -69,6 +70,7 @@ def choose_vfh(layout: Layout, i: int, present: np.ndarray, excluded: frozenset[
                   blockers=tuple(view.owners[blocking].tolist()), histogram=histogram)
 
 
-def plan_vfh(scene: Scene, *, layout: Layout | None = None) -> Plan:
+def plan_vfh(scene: Scene, *, layout: Layout | None = None,
+             hand: HandModel = DISC) -> Plan:
     """Plan with the modified VFH+ (parameter-free)."""
-    return plan_with(scene, choose_vfh, "vfh", layout)
+    return plan_with(scene, choose_vfh, "vfh", layout, hand)
