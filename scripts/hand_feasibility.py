@@ -19,9 +19,10 @@ Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; ab
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 from tamp.executor.clearing import hand_clearing
-from tamp.executor.hand import HandFootprint
+from tamp.executor.hand import PRESHAPED
 from tamp.generator import GeneratorOptions, generate
 
 
@@ -32,14 +33,14 @@ def main() -> None:
     parser.add_argument("--half-angle", type=int, default=70, help="search cone (deg)")
     parser.add_argument("--no-walls", action="store_true",
                         help="let directions whose straight corridor meets a side wall count")
-    parser.add_argument("--half-width", type=float, default=HandFootprint().half_width,
+    parser.add_argument("--half-width", type=float, default=PRESHAPED.half_width[0],
                         help="the fingers' sideways reach incl. margin (m)")
-    parser.add_argument("--max-backoff", type=float, default=HandFootprint().max_backoff,
+    parser.add_argument("--max-backoff", type=float, default=PRESHAPED.stop_short,
                         help="how far the grasp may stop short of the object's axis (m)")
     parser.add_argument("--max-relocations", type=int, default=11)
     parser.add_argument("--min-gap", type=float, default=0.0)
     args = parser.parse_args()
-    footprint = HandFootprint(half_width=args.half_width, max_backoff=args.max_backoff)
+    hand = replace(PRESHAPED, half_width=(args.half_width,), stop_short=args.max_backoff)
     print(f"cone +-{args.half_angle} deg, walls {'off' if args.no_walls else 'on'}, finger "
           f"half-width {args.half_width:.3f} m, stop-short up to {args.max_backoff:.3f} m, "
           f"min gap {args.min_gap:.3f} m, seeds 0-"
@@ -51,7 +52,7 @@ def main() -> None:
         for seed in range(args.seeds):
             scene = generate(GeneratorOptions(n=n, min_gap=args.min_gap), seed)
             picks = hand_clearing(scene, scene.target, half_angle_deg=args.half_angle,
-                                  walls=not args.no_walls, footprint=footprint,
+                                  walls=not args.no_walls, hand=hand,
                                   max_picks=args.max_relocations + 1)
             found.append(None if picks is None else len(picks) - 1)
         ok = [k for k in found if k is not None]

@@ -13,17 +13,13 @@ import pytest
 from tamp.executor.checkers import near_neighbours
 from tamp.executor.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
 from tamp.executor.episode import EpisodeOptions, run_episode
-from tamp.executor.hand import (
-    HandFootprint,
-    grasp_backoff,
-    hand_hits,
-    needed_backoff,
-)
+from tamp.executor.hand import PRESHAPED
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
 from tamp.task.geometry import leaves_between_walls, wrap
+from tamp.task.hand import grasp_backoff, hand_hits, needed_backoff
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -42,38 +38,38 @@ def scene_of(*objects: tuple[str, float, float], target: str = "t") -> Scene:
 def test_a_neighbour_just_behind_is_cleared_by_stopping_the_grasp_short() -> None:
     # touching, straight behind the target along the hand axis (+y when pulled out along -y)
     scene = scene_of(("t", 0.30, 0.25), ("n", 0.30, 0.25 + 2 * R + 0.001))
-    fp = HandFootprint()
-    assert hand_hits(scene, "t", STRAIGHT_OUT) == ()
-    backoff = grasp_backoff(scene, "t", STRAIGHT_OUT)
+    fp = PRESHAPED
+    assert hand_hits(scene, "t", STRAIGHT_OUT, PRESHAPED) == ()
+    backoff = grasp_backoff(scene, "t", STRAIGHT_OUT, PRESHAPED)
     # the closed fingers reach furthest beyond the axis
-    assert backoff == pytest.approx(fp.closed_reach + R - (2 * R + 0.001))
-    assert 0.0 < backoff <= fp.max_backoff
+    assert backoff == pytest.approx(fp.closed_reach[0] + R - (2 * R + 0.001))
+    assert 0.0 < backoff <= fp.stop_short
     # the full-depth grasp alone would put the fingertips into it
-    assert hand_hits(scene, "t", STRAIGHT_OUT, replace(fp, max_backoff=0.0)) == ("n",)
+    assert hand_hits(scene, "t", STRAIGHT_OUT, replace(fp, stop_short=0.0)) == ("n",)
 
 
 def test_a_neighbour_beside_the_object_is_hit_whatever_the_grasp_depth() -> None:
     scene = scene_of(("t", 0.30, 0.25), ("n", 0.30 + 2 * R + 0.001, 0.25))
-    assert hand_hits(scene, "t", STRAIGHT_OUT) == ("n",)
+    assert hand_hits(scene, "t", STRAIGHT_OUT, PRESHAPED) == ("n",)
     # and it asks no stop-short: no depth clears it
-    assert grasp_backoff(scene, "t", STRAIGHT_OUT) == 0.0
+    assert grasp_backoff(scene, "t", STRAIGHT_OUT, PRESHAPED) == 0.0
 
 
 def test_neighbours_beyond_the_fingertips_or_beside_the_strip_ask_nothing() -> None:
-    fp = HandFootprint()
-    far_behind = 0.25 + max(fp.reach, fp.closed_reach) + R + 0.001
-    wide = 0.30 + fp.half_width + R + 0.001
+    fp = PRESHAPED
+    far_behind = 0.25 + max(fp.reach[0], fp.closed_reach[0]) + R + 0.001
+    wide = 0.30 + fp.half_width[0] + R + 0.001
     scene = scene_of(("t", 0.30, 0.25), ("back", 0.30, far_behind), ("side", wide, 0.20))
-    needed = needed_backoff(scene, "t", [STRAIGHT_OUT, STRAIGHT_OUT])
+    needed = needed_backoff(scene, "t", [STRAIGHT_OUT, STRAIGHT_OUT], PRESHAPED)
     assert needed.shape == (2, 2)
     assert np.all(np.isneginf(needed))
-    assert hand_hits(scene, "t", STRAIGHT_OUT) == ()
-    assert grasp_backoff(scene, "t", STRAIGHT_OUT) == 0.0
+    assert hand_hits(scene, "t", STRAIGHT_OUT, PRESHAPED) == ()
+    assert grasp_backoff(scene, "t", STRAIGHT_OUT, PRESHAPED) == 0.0
 
 
 def test_hits_come_nearest_first() -> None:
     scene = scene_of(("t", 0.30, 0.30), ("far", 0.30, 0.10), ("near", 0.30, 0.20))
-    assert hand_hits(scene, "t", STRAIGHT_OUT) == ("near", "far")
+    assert hand_hits(scene, "t", STRAIGHT_OUT, PRESHAPED) == ("near", "far")
 
 
 def test_a_requested_stop_short_moves_the_grasp_back_but_not_the_pre_grasp() -> None:
@@ -98,7 +94,7 @@ def test_a_stop_short_beyond_the_grasps_limit_is_refused() -> None:
 
 def _pickable(scene: Scene, object_id: str, phi: float) -> bool:
     return (math.sin(phi) < 0.0 and leaves_between_walls(scene, object_id, phi)
-            and hand_hits(scene, object_id, phi) == ())
+            and hand_hits(scene, object_id, phi, PRESHAPED) == ())
 
 
 def _first_clear(scene: Scene, object_id: str) -> bool:
@@ -199,15 +195,16 @@ def test_a_target_with_a_neighbour_behind_comes_out_in_physics_disturbing_nothin
     # stopping short clears it, and the shallow grasp still carries the target out.
     d, off = 2 * R + 0.006, math.radians(35.0)
     scene = scene_of(("t", 0.30, 0.15), ("n", 0.30 + d * math.sin(off), 0.15 + d * math.cos(off)))
-    full_depth = HandFootprint(max_backoff=0.0)
+    full_depth = replace(PRESHAPED, stop_short=0.0)
     assert hand_hits(scene, "t", STRAIGHT_OUT, full_depth) == ("n",)
-    assert 0.0 < grasp_backoff(scene, "t", STRAIGHT_OUT) <= HandFootprint().max_backoff
+    assert 0.0 < grasp_backoff(scene, "t", STRAIGHT_OUT, PRESHAPED) <= PRESHAPED.stop_short
     result = run_episode(scene, EpisodeOptions(physics=True))
     assert result.success, result.failure_reason
     assert result.relocations == () and result.disturbed == ()
     # taken along a direction only the shallow grasp makes possible
     phi = math.radians(result.steps[-1].approach_deg)
-    assert hand_hits(scene, "t", phi, full_depth) == ("n",) and hand_hits(scene, "t", phi) == ()
+    assert hand_hits(scene, "t", phi, full_depth) == ("n",)
+    assert hand_hits(scene, "t", phi, PRESHAPED) == ()
 
 
 def test_an_object_touching_a_neighbour_is_pulled_out_away_from_it() -> None:

@@ -18,7 +18,7 @@ from tamp.executor.actions import (
     RecoveryKind,
     Stage,
 )
-from tamp.executor.hand import hand_hits
+from tamp.executor.hand import PRESHAPED
 from tamp.executor.placement import PutDownSite
 from tamp.executor.policy import (
     HAND_CLEARING,
@@ -29,6 +29,7 @@ from tamp.executor.policy import (
 )
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, leaves_between_walls
+from tamp.task.hand import hand_hits
 from tamp.task.methods import get_method
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -116,7 +117,7 @@ def test_reach_blocked_when_every_clear_direction_is_out_of_reach_a_neighbour_is
     action = policy.start()
     assert action.object == "t"
     while action is not None and action.object == "t":
-        assert not hand_hits(scene, "t", action.phi)  # precondition: footprint-clear
+        assert not hand_hits(scene, "t", action.phi, PRESHAPED)  # precondition: footprint-clear
         action = policy.after(failure(Stage.IK, action))
     assert action is not None and action.object == "n"
     assert kinds(policy)[-1] == RecoveryKind.REACH_BLOCKED
@@ -147,7 +148,7 @@ def test_approach_blocked_with_the_footprint_blocked_everywhere_the_search_frees
     found = directions(scene, layout, action.decision, PolicyOptions())
     assert found.hand_blockers  # precondition: no direction clears the footprint
     assert len(found.phis) <= PolicyOptions().max_blocked_directions
-    assert all(hand_hits(scene, "t", phi) for phi in found.phis)
+    assert all(hand_hits(scene, "t", phi, PRESHAPED) for phi in found.phis)
     while action is not None and action.object == "t":
         action = policy.after(failure(Stage.IK, action))
     assert action is not None and action.object in ("l", "r")

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.executor.hand import HandFootprint, needed_backoff
+from tamp.executor.hand import PRESHAPED
 from tamp.scene import Scene
 from tamp.task.geometry import leaves_between_walls, wrap
+from tamp.task.hand import HandModel, needed_backoff
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
 
@@ -55,7 +56,7 @@ class _Table:
     hits: tuple[np.ndarray, ...]  # (N, D_i) bool, row j: object j hits i's hand (row i False)
 
 
-def _table(scene: Scene, half_angle_deg: float, walls: bool, fp: HandFootprint,
+def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
            excluded: Mapping[str, Sequence[float]]) -> _Table:
     base_x, base_y = scene.robot.base
     offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
@@ -73,7 +74,7 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, fp: HandFootprint,
         candidates = around[keep]
         row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
         if candidates.size:
-            hit = needed_backoff(scene, obj.id, candidates, fp) > fp.max_backoff
+            hit = needed_backoff(scene, obj.id, candidates, hand) > hand.stop_short
             row[np.arange(len(scene.objects)) != i] = hit
         phis.append(candidates)
         hits.append(row)
@@ -87,7 +88,7 @@ def _clear_direction(table: _Table, i: int, present: np.ndarray) -> float | None
 
 
 def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
-                  walls: bool = True, footprint: HandFootprint | None = None,
+                  walls: bool = True, hand: HandModel = PRESHAPED,
                   max_picks: int = 12, max_states: int = 20000,
                   excluded: Mapping[str, Sequence[float]] | None = None
                   ) -> tuple[HandPick, ...] | None:
@@ -103,7 +104,8 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
         (deg, 1 deg grid).
     walls : bool
         Keep only directions whose corridor leaves between the side walls.
-    footprint : HandFootprint, optional
+    hand : HandModel
+        The robot hand whose footprint must clear the neighbours.
     max_picks : int
         Longest sequence searched, ``object_id``'s own pick included.
     max_states : int
@@ -118,10 +120,9 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
         The picks in order, ending with ``object_id``'s; ``None`` if no sequence within the
         limits exists.
     """
-    fp = footprint or HandFootprint()
     ids = [o.id for o in scene.objects]
     target = ids.index(object_id)
-    table = _table(scene, half_angle_deg, walls, fp, excluded or {})
+    table = _table(scene, half_angle_deg, walls, hand, excluded or {})
     start = np.ones(len(ids), dtype=bool)
     parent: dict[bytes, tuple[bytes, HandPick] | None] = {start.tobytes(): None}
     queue = deque([(start, 0)])

@@ -130,7 +130,7 @@ class _Episode:
         self.interpreter = SegmentInterpreter(world, self.controller)
         self.picker = PickPlanner(Arm(planning, options.motion,
                                       np.random.default_rng(options.seed)),
-                                  Faults(*options.faults))
+                                  Faults(*options.faults), options.policy.hand)
         self.pending: list[Event] = list(scenario.events)
         self.applied: list[str] = []
         self.reference = {i: world.object_pose(i) for i in world.object_ids}

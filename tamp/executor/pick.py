@@ -33,11 +33,12 @@ from tamp.executor.actions import (
 )
 from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
 from tamp.executor.checkers import Checkers, near_neighbours
-from tamp.executor.hand import grasp_backoff
+from tamp.executor.hand import PRESHAPED
 from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
+from tamp.task.hand import HandModel, grasp_backoff
 
 __all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner"]
 
@@ -82,10 +83,14 @@ class PickPlanner:
         Motion queries on the planning world.
     faults : Faults, optional
         Failures to inject.
+    hand : HandModel
+        The hand's footprint, for how far a grasp must stop short of the object's axis.
     """
 
-    def __init__(self, arm: Arm, faults: Faults | None = None) -> None:
+    def __init__(self, arm: Arm, faults: Faults | None = None,
+                 hand: HandModel = PRESHAPED) -> None:
         self.arm = arm
+        self.hand = hand
         self.faults = faults if faults is not None else Faults()
         self._scene: Scene | None = None
         self._checkers: Checkers | None = None
@@ -153,7 +158,7 @@ class PickPlanner:
         """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
 
         The grasp stops short of the object's axis as far as the fingertips need to pass in
-        front of the neighbours behind it (:func:`~tamp.executor.hand.grasp_backoff`). It is
+        front of the neighbours behind it (:func:`~tamp.task.hand.grasp_backoff`). It is
         solved with the hand preshaped; closing moves the fingertips, which near the back wall
         can then touch it. Then the grasp is taken a little further from the wall (more
         backoff), up to :data:`BACK_CLEARANCE_STEPS`.
@@ -161,7 +166,8 @@ class PickPlanner:
         arm, scene = self.arm, self._scene
         settings = arm.settings
         poses, ik = None, None
-        min_backoff = min(grasp_backoff(scene, obj.id, phi), settings.grasp.max_backoff)
+        min_backoff = min(grasp_backoff(scene, obj.id, phi, self.hand),
+                          settings.grasp.max_backoff)
         for extra in BACK_CLEARANCE_STEPS:
             grasp = replace(settings.grasp, back_clearance=settings.grasp.back_clearance + extra,
                             max_backoff=settings.grasp.max_backoff + extra)

@@ -25,9 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.executor.hand import hand_hits_along
+from tamp.executor.hand import PRESHAPED
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
+from tamp.task.hand import HandModel, hand_hits_along
 from tamp.task.plan import Plan
 
 #: Spacing of the candidate grid (m).
@@ -86,6 +87,8 @@ class PutDownSites:
         The task layer's planner, ``Scene -> Plan``.
     shelf_limit : int
         Most spots inside the shelf.
+    hand : HandModel
+        The robot hand that puts the object down.
     """
 
     scene: Scene
@@ -93,12 +96,13 @@ class PutDownSites:
     slots: Sequence[tuple[float, float]]
     method: Callable[[Scene], Plan]
     shelf_limit: int
+    hand: HandModel = PRESHAPED
 
     def __iter__(self) -> Iterator[PutDownSite]:
         for slot in self.slots:
             yield PutDownSite.staging_slot(slot, self.scene.robot.base)
         for spot in shelf_spots(self.scene, self.object_id, self.method,
-                                limit=self.shelf_limit):
+                                limit=self.shelf_limit, hand=self.hand):
             yield PutDownSite(spot.x, spot.y, spot.phi, in_shelf=True)
 
 
@@ -121,10 +125,11 @@ class ShelfSpot:
 
 
 def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *,
-                limit: int = 4, step: float = GRID_STEP) -> tuple[ShelfSpot, ...]:
+                limit: int = 4, step: float = GRID_STEP, hand: HandModel = PRESHAPED
+                ) -> tuple[ShelfSpot, ...]:
     """Up to ``limit`` acceptable spots for ``object_id``, best first.
 
-    Spots where the hand's footprint (:func:`~tamp.executor.hand.hand_hits`, conservative)
+    Spots where the hand's footprint (:func:`~tamp.task.hand.hand_hits`, conservative)
     meets no other object come first; the 3D checks of the put-down decide.
 
     Parameters
@@ -139,6 +144,8 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
         Most spots returned.
     step : float
         Grid spacing (m).
+    hand : HandModel
+        The robot hand that puts the object down.
 
     Returns
     -------
@@ -164,7 +171,7 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
     ranked = []
     for x, y in grid[clear]:
         placed = _placed(rest, obj.moved(x, y))
-        found = None if placed is None else _put_down_direction(placed, object_id)
+        found = None if placed is None else _put_down_direction(placed, object_id, hand)
         if found is None:
             continue
         phi, hits = found
@@ -191,7 +198,8 @@ def _placed(rest: Scene, placed_obj: SceneObject) -> Scene | None:
         return None
 
 
-def _put_down_direction(scene: Scene, object_id: str) -> tuple[float, int] | None:
+def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
+                        ) -> tuple[float, int] | None:
     """The free direction (rad) with the fewest hand hits, nearest the front; and that count.
 
     ``None`` if the object is not accessible at all between the walls.
@@ -207,7 +215,7 @@ def _put_down_direction(scene: Scene, object_id: str) -> tuple[float, int] | Non
     thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None
-    hits = hand_hits_along(scene, object_id, phis)
+    hits = hand_hits_along(scene, object_id, phis, hand)
     # fewest hits, then nearest the front; the first such in grid order on ties
     k = min(range(len(phis)), key=lambda k: (len(hits[k]), abs(thetas[k])))
     return phis[k], len(hits[k])

@@ -49,10 +49,11 @@ from tamp.executor.actions import (
     Stage,
 )
 from tamp.executor.clearing import hand_clearing
-from tamp.executor.hand import hand_hits_along
+from tamp.executor.hand import PRESHAPED
 from tamp.executor.placement import PutDownSites
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, to_world_deg, wrap
+from tamp.task.hand import HandModel, hand_hits_along
 from tamp.task.plan import Decision, Plan
 
 __all__ = ["Directions", "History", "PolicyOptions", "RoundPolicy", "candidates", "directions"]
@@ -83,6 +84,8 @@ class PolicyOptions:
         (the footprint is conservative; the 3D checks decide).
     shelf_spots : int
         Spots inside the shelf tried for an obstacle once no staging slot takes it.
+    hand : HandModel
+        The robot hand whose footprint orders the directions and drives the footprint search.
     """
 
     direction_step_deg: float = 5.0
@@ -90,6 +93,7 @@ class PolicyOptions:
     search_half_angle_deg: float = 70.0
     max_blocked_directions: int = 3
     shelf_spots: int = 6
+    hand: HandModel = PRESHAPED
 
 
 @dataclass(frozen=True)
@@ -163,7 +167,8 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
         keys.append((False, 0.0, planned))
         phis.append(float(wrap(phi0 + planned)))
     grid = [((len(hits), *key), phi, hits) for key, phi, hits
-            in zip(keys, phis, hand_hits_along(scene, decision.object, phis), strict=True)]
+            in zip(keys, phis, hand_hits_along(scene, decision.object, phis, options.hand),
+                   strict=True)]
     grid.sort(key=lambda g: g[0])
     if not grid:
         return Directions(())
@@ -291,7 +296,7 @@ class RoundPolicy:
         if decision.object == self.scene.target:
             return PickAction(decision, phi)
         sites = PutDownSites(self.scene, decision.object, self.history.free_slots,
-                             self.method, self.options.shelf_spots)
+                             self.method, self.options.shelf_spots, self.options.hand)
         return PickAction(decision, phi, sites)
 
     def _next_decision(self) -> PickAction | None:
@@ -352,7 +357,7 @@ class RoundPolicy:
         """
         scene, layout = self.scene, self.layout
         half = max(scene.robot.approach_half_angle_deg, self.options.search_half_angle_deg)
-        picks = hand_clearing(scene, object_id, half_angle_deg=half,
+        picks = hand_clearing(scene, object_id, half_angle_deg=half, hand=self.options.hand,
                               excluded={object_id: tuple(self._unreachable)})
         if picks is None or len(picks) < 2 or picks[0].object in self.tried:
             return None

@@ -19,13 +19,17 @@ as much. Behind the fingers the strip is at least the palm's half-width wide.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["DISC", "HandModel"]
+from tamp.scene import Scene
+
+__all__ = ["DISC", "HandModel", "blocked_half_angle", "grasp_backoff", "hand_half_angles",
+           "hand_hits", "hand_hits_along", "needed_backoff"]
 
 HandKind = Literal["disc", "robot"]
 
@@ -177,3 +181,103 @@ def hand_half_angles(hand: HandModel, radius: ArrayLike, distance: ArrayLike,
         out = gamma if out is None else np.maximum(out, gamma)
     assert out is not None
     return out
+
+
+# -- the footprint against one object's neighbours, direction by direction ------------------
+
+
+def needed_backoff(scene: Scene, object_id: str, phis: ArrayLike, hand: HandModel
+                   ) -> NDArray[np.float64]:
+    """How far the grasp must stop short of the axis to clear each neighbour (m).
+
+    Parameters
+    ----------
+    scene : Scene
+    object_id : str
+    phis : array_like, shape (D,)
+        World pull-out directions (rad).
+    hand : HandModel
+        A robot hand.
+
+    Returns
+    -------
+    ndarray, shape (N - 1, D)
+        Row k for the k-th other object of ``scene.objects``: the stop-short (m) the
+        fingertips need to pass in front of it, ``-inf`` where it stands beside the strip or
+        beyond the fingertips (nothing needed). Above ``hand.stop_short`` it is a hit.
+    """
+    obj = scene.object(object_id)
+    others = [o for o in scene.objects if o.id != object_id]
+    phis = np.atleast_1d(np.asarray(phis, dtype=float))
+    if not others:
+        return np.full((0, phis.size), -np.inf)
+    delta = np.array([(o.x - obj.x, o.y - obj.y) for o in others])
+    radius = np.array([o.radius for o in others])[:, None]
+    # along the hand (into the shelf, -u) and sideways of it, for every direction
+    a = -(delta[:, :1] * np.cos(phis) + delta[:, 1:] * np.sin(phis))
+    b = delta[:, :1] * np.sin(phis) - delta[:, 1:] * np.cos(phis)
+    needed = np.full(a.shape, -np.inf)
+    for reach, half_width in hand.rectangles(obj.radius):
+        needed = np.maximum(needed, _past(a, b, radius, float(reach), float(half_width)))
+    return np.where(needed > 0.0, needed, -np.inf)
+
+
+def _past(a: NDArray[np.float64], b: NDArray[np.float64], radius: NDArray[np.float64],
+          reach: float, half_width: float) -> NDArray[np.float64]:
+    """How far the rectangle ``a < reach, |b| < half_width`` must back off to clear the discs.
+
+    Exact for a disc against the rectangle's corner (the rectangle grown by the disc has
+    rounded corners); ``-inf`` for a disc beside it.
+    """
+    side = np.abs(b) - half_width
+    depth = np.sqrt(np.clip(radius ** 2 - np.clip(side, 0.0, None) ** 2, 0.0, None))
+    return np.where(side < radius, reach + depth - a, -np.inf)
+
+
+def hand_hits_along(scene: Scene, object_id: str, phis: ArrayLike, hand: HandModel
+                    ) -> list[tuple[str, ...]]:
+    """:func:`hand_hits` for many directions at once (one footprint evaluation).
+
+    Returns
+    -------
+    list of tuple of str
+        Per direction of ``phis``, the ids of the objects hit, nearest the object first.
+    """
+    obj = scene.object(object_id)
+    others = sorted((math.hypot(o.x - obj.x, o.y - obj.y), k, o.id)
+                    for k, o in enumerate(o for o in scene.objects if o.id != object_id))
+    hit = needed_backoff(scene, object_id, phis, hand) > hand.stop_short
+    return [tuple(i for _, k, i in others if hit[k, d]) for d in range(hit.shape[1])]
+
+
+def hand_hits(scene: Scene, object_id: str, phi: float, hand: HandModel) -> tuple[str, ...]:
+    """Objects the hand meets when ``object_id`` is grasped to leave along ``phi``.
+
+    Only neighbours that no allowed stop-short (``hand.stop_short``) clears count.
+
+    Parameters
+    ----------
+    scene : Scene
+    object_id : str
+    phi : float
+        World pull-out direction (rad).
+    hand : HandModel
+        A robot hand.
+
+    Returns
+    -------
+    tuple of str
+        Ids of the objects hit, nearest the object first.
+    """
+    return hand_hits_along(scene, object_id, [phi], hand)[0]
+
+
+def grasp_backoff(scene: Scene, object_id: str, phi: float, hand: HandModel) -> float:
+    """Least distance (m) the grasp must stop short of the object's axis to clear neighbours.
+
+    The neighbours behind the object that a stop-short of at most ``hand.stop_short``
+    clears are cleared; 0 when none is in the way. The hits that remain are
+    :func:`hand_hits`'s.
+    """
+    needed = needed_backoff(scene, object_id, [phi], hand)[:, 0]
+    return float(needed[needed <= hand.stop_short].max(initial=0.0))
