@@ -17,6 +17,7 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
+from tamp.executor.hand import EPISODE_HAND
 from tamp.paths import DEFAULT_SCENE
 from tamp.scene import Scene, SceneError
 from tamp.task.methods import METHODS, plan
@@ -87,12 +88,29 @@ def gen(n: int, seed: int, output: Path | None, target_rule: str) -> None:
         click.echo(f"wrote {output} ({n} objects, target {scene.target})", err=True)
 
 
+_HAND_HELP = ("The hand the task layer plans for: disc (the paper's gripper disc of the "
+              "scene's gripper_radius) or robot (the robot hand's footprint: the fingers' "
+              "spread, reach and stop-short).")
+
+
+def _hand_option(default: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    return click.option("--hand", type=click.Choice(["disc", "robot"]), default=default,
+                        show_default=True, help=_HAND_HELP)
+
+
+def _hand(kind: str, scene: Scene) -> Any:
+    from tamp.executor.hand import hand_for
+
+    return hand_for(kind, scene.robot.model)
+
+
 @main.command("plan")
 @click.argument("scenes", nargs=-1, required=True,
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
+@_hand_option("disc")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
-def plan_cmd(scenes: tuple[Path, ...], method: str, as_json: bool) -> None:
+def plan_cmd(scenes: tuple[Path, ...], method: str, hand: str, as_json: bool) -> None:
     """Plan which obstacles to relocate, in which order, for each SCENE."""
     failed = 0
     for path in scenes:
@@ -102,7 +120,12 @@ def plan_cmd(scenes: tuple[Path, ...], method: str, as_json: bool) -> None:
             click.echo(f"tamp: {exc}", err=True)
             failed += 1
             continue
-        result = plan(scene, method)
+        try:
+            result = plan(scene, method, hand=_hand(hand, scene))
+        except ValueError as exc:
+            click.echo(f"tamp: {path}: {exc}", err=True)
+            failed += 1
+            continue
         if as_json:
             click.echo(json.dumps(result.to_json_dict(str(path))))
         else:
@@ -112,7 +135,7 @@ def plan_cmd(scenes: tuple[Path, ...], method: str, as_json: bool) -> None:
 
 
 def _plan_table(label: str, result: Any) -> str:
-    lines = [f"{label}: method {result.method}, target {result.target}, "
+    lines = [f"{label}: method {result.method}, {result.hand} hand, target {result.target}, "
              f"{result.planning_time_ms:.2f} ms"]
     if not result.feasible:
         lines.append(f"  infeasible: {result.reason}")
@@ -131,19 +154,21 @@ def _plan_table(label: str, result: Any) -> str:
 @click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               required=True, help="Figure file (.png or .svg).")
+@_hand_option("disc")
 @user_errors
-def show(scene_path: Path, method: str, output: Path) -> None:
+def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     """Draw SCENE top-down with the chosen plan and the target's histogram."""
     from tamp.viz.topdown import draw_plan
 
     scene = Scene.load(scene_path)
-    result = plan(scene, method)
-    draw_plan(scene, result, output, title=f"{scene.name} ({method})")
+    model = _hand(hand, scene)
+    result = plan(scene, method, hand=model)
+    draw_plan(scene, result, output, title=f"{scene.name} ({method}, {hand} hand)", hand=model)
     click.echo(f"wrote {output}")
 
 
 def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
-                     time_limit: float) -> Any:
+                     time_limit: float, hand: str = "disc") -> Any:
     from dataclasses import replace
 
     from tamp.executor.arm import ARM_MOTION, MotionSettings
@@ -152,7 +177,7 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
     motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner,
                      time_limit_s=time_limit)
     return EpisodeOptions(method=method, seed=seed, physics=not kinematic,
-                          motion=MotionSettings(motion=motion))
+                          motion=MotionSettings(motion=motion), plan_hand=hand)
 
 
 def _step_lines(k: int, step: Any) -> str:
@@ -222,18 +247,19 @@ _PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); def
 @click.option("--record", type=click.Path(dir_okay=False, path_type=Path),
               help="Write a GIF of the episode.")
 @click.option("--json", "as_json", is_flag=True, help="Print the episode result as JSON.")
+@_hand_option(EPISODE_HAND)
 @click.pass_context
 @user_errors
 def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: int,
         kinematic: bool, time_limit: float, gui: bool, record: Path | None,
-        as_json: bool) -> None:
+        as_json: bool, hand: str) -> None:
     """Run one relocate-and-retrieve episode in the simulator."""
     from tamp.executor.episode import run_episode
     from tamp.scenario import Scenario
     from tamp.sim.camera import GifRecorder
 
     scenario = Scenario.load(path)
-    options = _episode_options(method, planner, seed, kinematic, time_limit)
+    options = _episode_options(method, planner, seed, kinematic, time_limit, hand)
     recorder = GifRecorder(record) if record is not None else None
     printer = _StepPrinter(enabled=not as_json)
     result = run_episode(scenario, options, on_frame=recorder, on_step=printer,
@@ -255,8 +281,9 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
               default=Path("out/demo"), show_default=True)
 @click.option("--kinematic", is_flag=True, help="Skip physics (faster).")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
+@_hand_option(EPISODE_HAND)
 @user_errors
-def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
+def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, hand: str) -> None:
     """Run the bundled 10-object scene end to end; write a GIF and a top-down figure."""
     from tamp.executor.episode import run_episode
     from tamp.sim.camera import GifRecorder
@@ -265,12 +292,14 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
     scene = Scene.load(DEFAULT_SCENE)
     out_dir.mkdir(parents=True, exist_ok=True)
     figure = out_dir / "plan.png"
-    draw_plan(scene, plan(scene, method), figure, title=f"{scene.name} ({method})")
+    model = _hand(hand, scene)
+    draw_plan(scene, plan(scene, method, hand=model), figure,
+              title=f"{scene.name} ({method}, {hand} hand)", hand=model)
     click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
     recorder = GifRecorder(out_dir / "episode.gif")
     printer = _StepPrinter(enabled=True)
-    result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0),
+    result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0, hand),
                          on_frame=recorder, on_step=printer, on_planning=printer.planning,
                          gui=gui, label=str(DEFAULT_SCENE))
     click.echo(_episode_summary(result))
@@ -293,17 +322,18 @@ def _seeds(seeds: int | None, seed_range: str | None, default: int = 10) -> rang
 
 
 def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
-                methods: tuple[str, ...], mode: str, scenes_dir: Path | None) -> list[Any]:
+                methods: tuple[str, ...], mode: str, scenes_dir: Path | None,
+                hand: str | None = None) -> list[Any]:
     """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
     from tamp.bench.runner import Job, scene_files
 
     if scenes_dir is None:
-        return [Job(n=n, seed=seed, method=m, mode=mode) for n in n_values for seed in seeds
-                for m in methods]
+        return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand) for n in n_values
+                for seed in seeds for m in methods]
     if ctx.get_parameter_source("n_values") is ParameterSource.COMMANDLINE:
         raise UserError("--n and --scenes exclude each other: a scene file fixes its N")
-    return [Job.from_file(f, seed, m, mode) for f in scene_files(scenes_dir) for seed in seeds
-            for m in methods]
+    return [Job.from_file(f, seed, m, mode, hand) for f in scene_files(scenes_dir)
+            for seed in seeds for m in methods]
 
 
 class _ListOptions(click.Command):
@@ -358,18 +388,21 @@ class _ListOptions(click.Command):
               required=True, help="Folder for episodes.jsonl and the reports.")
 @click.option("--resume/--no-resume", default=True, show_default=True,
               help="Skip episodes already in the JSONL.")
+@click.option("--hand", type=click.Choice(["disc", "robot"]),
+              help=_HAND_HELP + f" Default: disc for --mode planar, {EPISODE_HAND} for episodes.")
 @click.pass_context
 @user_errors
 def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None,
           seeds: int | None, seed_range: str | None, methods: tuple[str, ...], mode: str,
-          workers: int, cluster: str | None, out_dir: Path, resume: bool) -> None:
+          workers: int, cluster: str | None, out_dir: Path, resume: bool,
+          hand: str | None) -> None:
     """Run every method on the same seeded instances; append JSONL; write the reports."""
     from tamp.bench.report import write_reports
     from tamp.bench.runner import run_batch
 
     # One episode per scene file unless asked: a file is one instance, not a distribution.
     seed_values = _seeds(seeds, seed_range, default=1 if scenes_dir is not None else 10)
-    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir)
+    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir, hand)
     backend = None
     if cluster is not None:
         from tamp.bench.cluster import DaskBackend

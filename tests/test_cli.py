@@ -46,7 +46,7 @@ def test_plan_json_prints_one_record_per_scene_in_input_order(scene_files: list[
     records = [json.loads(line) for line in result.output.splitlines()]
     assert [r["scene"] for r in records] == [str(p) for p in scene_files]
     for record in records:
-        assert set(record) == {"scene", "method", "target", "relocations", "decisions",
+        assert set(record) == {"scene", "method", "hand", "target", "relocations", "decisions",
                                "planning_time_ms"}
         assert [d["object"] for d in record["decisions"]] == record["relocations"] + \
             [record["target"]]

@@ -40,11 +40,22 @@ def _cell(stat: tuple[float, float] | None, digits: int) -> str:
     return "-" if stat is None else f"{stat[0]:.{digits}f} ({stat[1]:.{digits}f})"
 
 
+def method_label(record: dict[str, Any]) -> str:
+    """The method a record counts under: its name, with ``/robot`` or ``/disc`` appended when
+    it planned for another hand than its mode's default (records without a hand are the
+    default's)."""
+    from tamp.executor.hand import EPISODE_HAND
+
+    default = "disc" if record["mode"] == "planar" else EPISODE_HAND
+    hand = record.get("hand") or default
+    return record["method"] if hand == default else f"{record['method']}/{hand}"
+
+
 def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[str, Any]]:
     """(mode, method, n) -> episodes, success rate, relocations/time stats, median planning."""
     groups: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
     for r in records:
-        groups.setdefault((r["mode"], r["method"], r["n"]), []).append(r)
+        groups.setdefault((r["mode"], method_label(r), r["n"]), []).append(r)
     out = {}
     for key, group in sorted(groups.items()):
         ok = [r for r in group if r["success"]]
@@ -92,9 +103,9 @@ def _paired_improvement(records: list[dict[str, Any]], mode: str, metric: str,
     field = _FIELDS[metric]
     solved: dict[str, dict[str, float]] = {"vfh": {}, other: {}}
     for r in records:
-        if r["mode"] == mode and r["method"] in solved and r["success"] \
+        if r["mode"] == mode and method_label(r) in solved and r["success"] \
                 and r.get(field) is not None:
-            solved[r["method"]][r["key"].split("|", 1)[0]] = float(r[field])
+            solved[method_label(r)][r["key"].split("|", 1)[0]] = float(r[field])
     both = sorted(set(solved["vfh"]) & set(solved[other]))
     theirs = sum(solved[other][k] for k in both)
     if not both or not theirs:

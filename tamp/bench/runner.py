@@ -125,17 +125,22 @@ class Job:
     mode: str
     min_gap: float = 0.0
     scene_file: SceneFile | None = None
+    hand: str | None = None
 
     def __post_init__(self) -> None:
+        if self.hand not in (None, "disc", "robot"):
+            raise ValueError(f"unknown hand {self.hand!r} (known: disc, robot)")
         if self.scene_file is not None and (self.n != len(self.scene_file.scene.objects)
                                             or self.min_gap):
             raise ValueError(f"job on {self.scene_file.name}: n must be its object count "
                              f"({len(self.scene_file.scene.objects)}) and min_gap 0")
 
     @classmethod
-    def from_file(cls, scene_file: SceneFile, seed: int, method: str, mode: str) -> Job:
+    def from_file(cls, scene_file: SceneFile, seed: int, method: str, mode: str,
+                  hand: str | None = None) -> Job:
         """The job running ``scene_file`` with episode seed ``seed``."""
-        return cls(len(scene_file.scene.objects), seed, method, mode, scene_file=scene_file)
+        return cls(len(scene_file.scene.objects), seed, method, mode, scene_file=scene_file,
+                   hand=hand)
 
     @property
     def scene_name(self) -> str:
@@ -145,13 +150,27 @@ class Job:
         return f"gen-n{self.n}-s{self.seed}"
 
     @property
+    def plan_hand(self) -> str:
+        """The hand the task layer plans for: ``hand``, or the mode's default (``disc`` for
+        planar jobs, the episodes' default hand otherwise)."""
+        if self.hand is not None:
+            return self.hand
+        from tamp.executor.hand import EPISODE_HAND
+
+        return "disc" if self.mode == "planar" else EPISODE_HAND
+
+    @property
     def key(self) -> str:
         if self.scene_file is not None:
             instance = f"{self.scene_file.name}#{self.scene_file.digest}-s{self.seed}"
         else:
             gap = f"-g{self.min_gap:g}" if self.min_gap else ""
             instance = f"gen-n{self.n}-s{self.seed}{gap}"
-        return f"{instance}|{self.method}|{self.mode}"
+        # A hand other than the mode's default is part of the key; the default keeps the keys
+        # that files written before the hand model have.
+        default = Job(self.n, self.seed, self.method, self.mode).plan_hand
+        hand = "" if self.plan_hand == default else f"|hand-{self.plan_hand}"
+        return f"{instance}|{self.method}|{self.mode}{hand}"
 
     def scene(self) -> Scene:
         """The instance this job runs."""
@@ -215,7 +234,7 @@ def run_job(job: Job, *, quiet: bool = True) -> dict[str, Any]:
 
 def _identity(job: Job) -> dict[str, Any]:
     return {"key": job.key, "scene": job.scene_name, "n": job.n, "seed": job.seed,
-            "method": job.method, "mode": job.mode,
+            "method": job.method, "mode": job.mode, "hand": job.plan_hand,
             "gaussian_threshold": gaussian_threshold(job.method)}
 
 
@@ -229,9 +248,10 @@ def failed_record(job: Job, reason: str) -> dict[str, Any]:
 def _run(job: Job) -> dict[str, Any]:
     scene = job.scene()
     if job.mode == "planar":
+        from tamp.executor.hand import hand_for
         from tamp.task.methods import plan
 
-        result = plan(scene, job.method)
+        result = plan(scene, job.method, hand=hand_for(job.plan_hand, scene.robot.model))
         relocations = None if result.relocations is None else len(result.relocations)
         return {"success": result.feasible, "failure_reason": result.reason,
                 "relocations": relocations,
@@ -243,7 +263,7 @@ def _run(job: Job) -> dict[str, Any]:
     from tamp.executor.episode import EpisodeOptions, run_episode
 
     options = replace(EpisodeOptions(), method=job.method, seed=job.seed,
-                      physics=job.mode == "physics")
+                      physics=job.mode == "physics", plan_hand=job.plan_hand)
     episode = run_episode(scene, options)
     return {"success": episode.success, "failure_reason": episode.failure_reason,
             "relocations": len(episode.relocations),

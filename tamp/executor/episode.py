@@ -38,6 +38,7 @@ from tamp.executor.actions import (
     PlanFailure,
 )
 from tamp.executor.arm import Arm, MotionSettings
+from tamp.executor.hand import EPISODE_HAND, HAND_KINDS
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
 from tamp.executor.result import Disturbance, EpisodeResult, Step
@@ -49,6 +50,7 @@ from tamp.sim.interpreter import SegmentInterpreter
 from tamp.sim.snapshot import copy_state
 from tamp.sim.world import World
 from tamp.task.geometry import Layout
+from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import get_method
 from tamp.task.plan import Plan
 
@@ -86,6 +88,9 @@ class EpisodeOptions:
         is reported as disturbed.
     faults : tuple[int, int]
         ``(ik, planner)`` failures to inject (see :class:`~tamp.executor.pick.Faults`).
+    plan_hand : {"disc", "robot"}
+        The hand the task layer plans for: the paper's disc, or the robot hand's footprint
+        (``policy.hand``, the one the executor checks with).
     hand_radius : float | None
         Gripper radius r_g (m) of the scene handed to the task layer; ``None`` keeps the scene
         file's. The preshaped 3-finger hand spreads 74 mm to either side of the object's axis,
@@ -103,7 +108,17 @@ class EpisodeOptions:
     disturbance_m: float = 0.01
     disturbance_deg: float = 10.0
     faults: tuple[int, int] = (0, 0)
+    plan_hand: str = EPISODE_HAND
     hand_radius: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.plan_hand not in HAND_KINDS:
+            raise ValueError(f"unknown hand {self.plan_hand!r} (known: {', '.join(HAND_KINDS)})")
+
+    @property
+    def task_hand(self) -> HandModel:
+        """The hand model the task layer plans for."""
+        return DISC if self.plan_hand == "disc" else self.policy.hand
 
     @property
     def mode(self) -> str:
@@ -177,8 +192,9 @@ class _Episode:
                 scene = self.observe()
             except SceneError as exc:
                 return EpisodeFailure(FailureKind.TARGET_LOST, target, str(exc))
-            layout = Layout.from_scene(scene)
-            plan = self.method(scene, layout=layout)
+            hand = self.options.task_hand
+            layout = Layout.from_scene(scene, hand)
+            plan = self.method(scene, layout=layout, hand=hand)
             if not self.initial_plan and plan.relocations:
                 self.initial_plan = plan.relocations
             if not plan.feasible:
@@ -321,7 +337,7 @@ def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = Non
         failure = episode.run()
         _log.debug("episode wall time %.2f s", time.perf_counter() - t0)
         return EpisodeResult(
-            scene=label or scenario.scene.name, method=options.method,
+            scene=label or scenario.scene.name, method=options.method, hand=options.plan_hand,
             planner=options.motion.motion.planner, seed=options.seed, mode=options.mode,
             success=failure is None, failure=failure,
             relocations=tuple(episode.relocated), steps=tuple(episode.steps),

@@ -16,11 +16,38 @@ executor's checks are the same computation.
 from __future__ import annotations
 
 from tamp.motion.grasps import GraspOptions
-from tamp.task.hand import HandModel
+from tamp.task.hand import DISC, HandModel
 
-__all__ = ["PRESHAPED"]
+__all__ = ["EPISODE_HAND", "HAND_KINDS", "PRESHAPED", "hand_for", "robot_hand"]
+
+#: The hand models a plan can be made for.
+HAND_KINDS = ("disc", "robot")
+#: The hand episodes plan for unless told (``tamp run``, ``tamp demo``, the episode benches).
+EPISODE_HAND = "disc"
 
 #: The preshaped JACO hand, the same for every object radius.
 PRESHAPED = HandModel("robot", radii=(0.0375,), half_width=(0.077,), reach=(0.039,),
                       closed_half_width=(0.051,), closed_reach=(0.047,),
                       stop_short=GraspOptions().max_backoff)
+
+
+def robot_hand(model: str) -> HandModel:
+    """The footprint of robot ``model``'s hand (its registry name).
+
+    Raises
+    ------
+    ValueError
+        No footprint is known for that robot.
+    """
+    if model == "jaco6":
+        return PRESHAPED
+    raise ValueError(f"no hand footprint is known for robot {model!r} (known: jaco6)")
+
+
+def hand_for(kind: str, model: str) -> HandModel:
+    """The hand model called ``kind`` (``disc`` or ``robot``) for robot ``model``."""
+    if kind == "disc":
+        return DISC
+    if kind == "robot":
+        return robot_hand(model)
+    raise ValueError(f"unknown hand {kind!r} (known: {', '.join(HAND_KINDS)})")

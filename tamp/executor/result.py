@@ -75,6 +75,7 @@ class EpisodeResult:
 
     scene: str
     method: str
+    hand: str
     planner: str
     seed: int
     mode: str
@@ -120,6 +121,7 @@ class EpisodeResult:
         return {
             "scene": self.scene,
             "method": self.method,
+            "hand": self.hand,
             "planner": self.planner,
             "seed": self.seed,
             "mode": self.mode,

@@ -37,6 +37,7 @@ from tamp.task.geometry import (
     preferred_direction,
     wall_window,
 )
+from tamp.task.hand import DISC, HandModel
 from tamp.task.plan import Decision, Plan
 from tamp.task.sweep import min_blockers
 
@@ -76,7 +77,7 @@ class _Bars:
 
 
 def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
-              title: str | None = None) -> Path:
+              title: str | None = None, hand: HandModel = DISC) -> Path:
     """Write the two-panel figure of ``scene`` (and ``plan``) to ``path``.
 
     Parameters
@@ -91,6 +92,8 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
         parent directories are created.
     title : str, optional
         Figure title; default names the scene, the method and the relocation count.
+    hand : HandModel
+        The hand whose blocking intervals are drawn (the plan's; default the paper's disc).
 
     Returns
     -------
@@ -104,7 +107,7 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
                          f"{', '.join('.' + f for f in FORMATS)}")
     from matplotlib.figure import Figure
 
-    layout = Layout.from_scene(scene)
+    layout = Layout.from_scene(scene, hand)
     decision = _target_decision(plan)
     direction = _direction(layout, decision)
     fig = Figure(figsize=(12.0, 5.4), layout="constrained")
@@ -169,7 +172,7 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
 
     target = scene.object(scene.target)
     tx, ty = target.x, target.y
-    reach = corridor_half_width(layout, layout.target)  # r_t + r_s + r_g
+    reach = corridor_half_width(layout, layout.target)  # r_t + r_s + r_g, or the hand's strip
     phi0 = base_bearing(layout, layout.target)
     span = max(width, depth)
 
@@ -288,7 +291,8 @@ class SectorCounts:
         return 0.5 * (self.edges_deg[:-1] + self.edges_deg[1:])
 
 
-def sector_counts(scene: Scene, sector_deg: float = 1.0) -> SectorCounts:
+def sector_counts(scene: Scene, sector_deg: float = 1.0, hand: HandModel = DISC
+                  ) -> SectorCounts:
     """Count the target's blocking obstacles per sector, every object present.
 
     Parameters
@@ -297,8 +301,10 @@ def sector_counts(scene: Scene, sector_deg: float = 1.0) -> SectorCounts:
     sector_deg : float
         Nominal sector width (deg); the cone is cut into ``ceil(2 * half / sector_deg)`` equal
         sectors.
+    hand : HandModel
+        The hand whose blocking intervals are counted.
     """
-    layout = Layout.from_scene(scene)
+    layout = Layout.from_scene(scene, hand)
     half = scene.robot.approach_half_angle_deg
     edges = np.linspace(-half, half, math.ceil(2.0 * half / sector_deg) + 1)
     lo, hi = edges[:-1], edges[1:]
@@ -310,7 +316,8 @@ def sector_counts(scene: Scene, sector_deg: float = 1.0) -> SectorCounts:
     return SectorCounts(edges, counts, (centres < wall_lo) | (centres > wall_hi))
 
 
-def _bars(scene: Scene, decision: Decision | None, method: str | None) -> _Bars:
+def _bars(scene: Scene, decision: Decision | None, method: str | None, hand: HandModel
+          ) -> _Bars:
     if decision is not None and decision.histogram is not None:
         h = decision.histogram
         centres = np.asarray(h.sectors_deg, dtype=float)
@@ -321,7 +328,7 @@ def _bars(scene: Scene, decision: Decision | None, method: str | None) -> _Bars:
                      "obstacle density" if method == "gaussian" else "vector magnitude",
                      f"{method}'s histogram",
                      "closed, capped")
-    counts = sector_counts(scene)
+    counts = sector_counts(scene, hand=hand)
     return _Bars(counts.centres_deg, np.diff(counts.edges_deg), counts.counts.astype(float),
                  counts.closed, "blocking obstacles per sector", "exact blocking intervals",
                  "closed (walls), capped")
@@ -329,7 +336,7 @@ def _bars(scene: Scene, decision: Decision | None, method: str | None) -> _Bars:
 
 def _draw_histogram(ax: Axes, scene: Scene, layout: Layout, decision: Decision | None,
                     method: str | None, direction: _Direction | None) -> None:
-    bars = _bars(scene, decision, method)
+    bars = _bars(scene, decision, method, layout.hand)
     open_heights = bars.heights[~bars.closed]
     tallest = float(open_heights.max()) if open_heights.size else 0.0
     cap = CLOSED_BAR_SCALE * (tallest if tallest > 0.0 else 1.0)
