@@ -20,6 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from tamp import limits
+from tamp.jsonfile import JsonInputError, parse_json, read_json
+from tamp.overlaps import worst_overlap
+
 SHAPES = ("cylinder", "box", "mesh")
 DEFAULT_OBJECT_HEIGHT = 0.12
 #: Two footprints closer than this (m) count as touching, not overlapping: generated scenes
@@ -126,6 +130,9 @@ class Scene:
     shelf: Shelf = field(default_factory=Shelf)
     safety_margin: float = 0.002
     name: str = "unnamed"
+    #: The folder of the file the scene was loaded from: relative mesh paths resolve against
+    #: it. Not part of the value (equality, JSON): the same scene may live anywhere.
+    source_dir: Path | None = field(default=None, compare=False, repr=False)
 
     # ----------------------------------------------------------------- queries
     @property
@@ -138,6 +145,15 @@ class Scene:
             if o.id == object_id:
                 return o
         raise KeyError(object_id)
+
+    def mesh_path(self, o: SceneObject) -> Path | None:
+        """Where ``o``'s mesh file is: absolute, or relative to :attr:`source_dir` (else cwd)."""
+        if o.mesh is None:
+            return None
+        path = Path(o.mesh).expanduser()
+        if not path.is_absolute() and self.source_dir is not None:
+            path = self.source_dir / path
+        return path
 
     # --------------------------------------------------------------- updates
     def without(self, object_ids: Iterable[str]) -> Scene:
@@ -187,7 +203,10 @@ class Scene:
         return json.dumps(self.to_dict(), indent=indent) + ("\n" if indent is not None else "")
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(self.to_json())
+        """Write the canonical JSON, whole or not at all (:func:`tamp.outputs.write_text`)."""
+        from tamp.outputs import write_text
+
+        write_text(Path(path), self.to_json())
 
     @classmethod
     def from_dict(cls, data: Any) -> Scene:
@@ -197,31 +216,46 @@ class Scene:
     @classmethod
     def from_json(cls, text: str) -> Scene:
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise SceneError(f"malformed JSON: {exc.msg} at line {exc.lineno} column {exc.colno}")\
-                from None
+            data = parse_json(text)
+        except JsonInputError as exc:
+            raise SceneError(str(exc)) from None
         return cls.from_dict(data)
 
     @classmethod
     def load(cls, path: str | Path) -> Scene:
-        """Read and validate a scene file; raise :class:`SceneError` naming the file."""
+        """Read and validate a scene file; raise :class:`SceneError` naming the file.
+
+        A scenario file loads as its scene, with its events validated too
+        (:meth:`tamp.scenario.Scenario.load`). Mesh files are checked
+        (:func:`tamp.meshes.check_meshes`), relative paths resolved from the file's folder.
+        """
         path = Path(path)
+        data = read_scene_json(path)
+        if isinstance(data, Mapping) and "scene" in data:
+            from tamp.scenario import Scenario  # a scenario file holds a scene plus events
+
+            return Scenario.load(path).scene
         try:
-            text = path.read_text()
-        except OSError as exc:
-            raise SceneError(f"{path}: cannot read ({exc.strerror})") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise SceneError(f"{path}: malformed JSON: {exc.msg} at line {exc.lineno} "
-                             f"column {exc.colno}") from None
-        if isinstance(data, Mapping) and "scene" in data and "events" in data:
-            data = data["scene"]  # a scenario file holds a scene plus events
-        try:
-            return cls.from_dict(data)
+            return finish_loading(cls.from_dict(data), path)
         except SceneError as exc:
             raise SceneError(f"{path}: {exc}") from None
+
+
+def read_scene_json(path: Path) -> Any:
+    """The parsed JSON of a scene or scenario file; :class:`SceneError` naming the file."""
+    try:
+        return read_json(path)
+    except JsonInputError as exc:
+        raise SceneError(str(exc)) from None
+
+
+def finish_loading(scene: Scene, path: Path) -> Scene:
+    """``scene`` as loaded from ``path``: its source folder set and its meshes checked."""
+    from tamp.meshes import check_meshes
+
+    scene = replace(scene, source_dir=path.resolve().parent)
+    check_meshes(scene)
+    return scene
 
 
 # ---------------------------------------------------------------- parsing
@@ -237,6 +271,24 @@ def _mapping(value: Any, where: str) -> Mapping[str, Any]:
     return value
 
 
+def shown(value: Any, limit: int = 40) -> str:
+    """``repr(value)`` cut to ``limit`` characters: messages stay one short line."""
+    text = repr(value) if not isinstance(value, list | dict) else type(value).__name__
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def text_value(value: Any, where: str, limit: int, *, empty: bool = False) -> str:
+    """A printable string of at most ``limit`` characters (ids and names go into one-line
+    messages and file contents, so no control characters)."""
+    if not isinstance(value, str) or (not value and not empty):
+        raise SceneError(f"{where} must be a{'' if empty else ' non-empty'} string")
+    if len(value) > limit:
+        raise SceneError(f"{where} has {len(value):,} characters (limit {limit})")
+    if not value.isprintable():
+        raise SceneError(f"{where} {shown(value)} holds control characters")
+    return value
+
+
 def _check_keys(d: Mapping[str, Any], allowed: set[str], required: set[str], where: str) -> None:
     unknown = sorted(set(d) - allowed)
     if unknown:
@@ -248,8 +300,8 @@ def _check_keys(d: Mapping[str, Any], allowed: set[str], required: set[str], whe
 
 def _number(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SceneError(f"{where} must be a number, got {value!r}")
-    return float(value)
+        raise SceneError(f"{where} must be a number, got {shown(value)}")
+    return float(value)  # parse_json bounds literal lengths, so this never overflows
 
 
 def _numbers(value: Any, n: int, where: str) -> tuple[float, ...]:
@@ -270,6 +322,7 @@ def _parse(data: Any) -> Scene:
     model = robot_d.get("model", RobotSpec.model)
     if not isinstance(model, str):
         raise SceneError("robot.model must be a string")
+    text_value(model, "robot.model", limits.MAX_ID_CHARS)
     robot = RobotSpec(
         model=model,
         base=_numbers(robot_d["base"], 2, "robot.base"),  # type: ignore[arg-type]
@@ -280,13 +333,17 @@ def _parse(data: Any) -> Scene:
     target = top["target"]
     if not isinstance(target, str):
         raise SceneError("target must be a string object id")
+    text_value(target, "target", limits.MAX_ID_CHARS)
     raw_objects = top["objects"]
     if not isinstance(raw_objects, list):
         raise SceneError("objects must be a list")
+    if len(raw_objects) > limits.MAX_OBJECTS:
+        raise SceneError(f"{len(raw_objects):,} objects (limit {limits.MAX_OBJECTS:,})")
     objects = tuple(parse_object(o, k) for k, o in enumerate(raw_objects))
     name = top.get("name", Scene.name)
     if not isinstance(name, str):
         raise SceneError("name must be a string")
+    text_value(name, "name", limits.MAX_NAME_CHARS, empty=True)
     return Scene(target=target, objects=objects, robot=robot, shelf=shelf,
                  safety_margin=_number(top["safety_margin"], "safety_margin"), name=name)
 
@@ -296,15 +353,17 @@ def parse_object(raw: Any, k: int) -> SceneObject:
     where = f"objects[{k}]"
     d = _mapping(raw, where)
     _check_keys(d, _OBJECT_KEYS, {"id", "x", "y", "radius"}, where)
-    oid = d["id"]
-    if not isinstance(oid, str) or not oid:
-        raise SceneError(f"{where}.id must be a non-empty string")
+    oid = text_value(d["id"], f"{where}.id", limits.MAX_ID_CHARS)
     where = f"object {oid!r}"
     shape = d.get("shape", "cylinder")
+    if not isinstance(shape, str):
+        raise SceneError(f"{where}: shape must be a string, got {shown(shape)}")
     half_extents = d.get("half_extents")
     if half_extents is not None:
         half_extents = _numbers(half_extents, 3, f"{where}.half_extents")
     mesh = d.get("mesh")
+    if isinstance(mesh, str):
+        text_value(mesh, f"{where}: mesh", limits.MAX_PATH_CHARS)
     return SceneObject(
         id=oid,
         x=_number(d["x"], f"{where}.x"),
@@ -320,15 +379,21 @@ def parse_object(raw: Any, k: int) -> SceneObject:
 
 # ------------------------------------------------------------- validation
 def _positive(value: float, where: str) -> None:
+    """A size: finite, positive and inside the physical range of :mod:`tamp.limits`."""
     if not math.isfinite(value):
         raise SceneError(f"{where} must be finite, got {value}")
     if value <= 0.0:
         raise SceneError(f"{where} must be positive, got {value}")
+    if not limits.MIN_SIZE_M <= value <= limits.MAX_SIZE_M:
+        raise SceneError(f"{where} must be between {limits.MIN_SIZE_M:g} m and "
+                         f"{limits.MAX_SIZE_M:g} m, got {value:g}")
 
 
-def _finite(value: float, where: str) -> None:
+def _finite(value: float, where: str, bound: float | None = None) -> None:
     if not math.isfinite(value):
         raise SceneError(f"{where} must be finite, got {value}")
+    if bound is not None and abs(value) > bound:
+        raise SceneError(f"{where} must be between {-bound:g} and {bound:g}, got {value:g}")
 
 
 def _validate(scene: Scene) -> None:
@@ -339,12 +404,15 @@ def _validate(scene: Scene) -> None:
     _finite(scene.safety_margin, "safety_margin")
     if scene.safety_margin < 0.0:
         raise SceneError(f"safety_margin must not be negative, got {scene.safety_margin}")
+    if scene.safety_margin > limits.MAX_MARGIN_M:
+        raise SceneError(f"safety_margin must be at most {limits.MAX_MARGIN_M:g} m, got "
+                         f"{scene.safety_margin:g}")
     half = robot.approach_half_angle_deg
     if not (math.isfinite(half) and 0.0 < half < 90.0):
         raise SceneError(f"robot.approach_half_angle_deg must be in (0, 90), got {half}")
     bx, by = robot.base
-    _finite(bx, "robot.base[0]")
-    _finite(by, "robot.base[1]")
+    _finite(bx, "robot.base[0]", limits.MAX_COORD_M)
+    _finite(by, "robot.base[1]", limits.MAX_COORD_M)
     if by >= 0.0:
         inside = 0.0 <= bx <= shelf.width and by <= shelf.depth
         what = "inside the shelf" if inside else "not in front of the shelf opening"
@@ -353,6 +421,8 @@ def _validate(scene: Scene) -> None:
     seen: set[str] = set()
     for o in scene.objects:
         where = f"object {o.id!r}"
+        if not isinstance(o.id, str):
+            raise SceneError(f"object id {shown(o.id)} must be a string")
         if o.id in seen:
             raise SceneError(f"duplicate object id {o.id!r}")
         seen.add(o.id)
@@ -360,7 +430,7 @@ def _validate(scene: Scene) -> None:
         _finite(o.y, f"{where}: y")
         _positive(o.radius, f"{where}: radius")
         _positive(o.height, f"{where}: height")
-        _finite(o.yaw_deg, f"{where}: yaw_deg")
+        _finite(o.yaw_deg, f"{where}: yaw_deg", limits.MAX_YAW_DEG)
         _validate_shape(o, where)
         if (o.x - o.radius < 0.0 or o.x + o.radius > shelf.width
                 or o.y - o.radius < 0.0 or o.y + o.radius > shelf.depth):
@@ -369,13 +439,15 @@ def _validate(scene: Scene) -> None:
         if o.height > shelf.height:
             raise SceneError(f"{where} is {o.height} m tall, above the shelf ceiling "
                              f"({shelf.height} m)")
+    if len(scene.objects) > limits.MAX_OBJECTS:
+        raise SceneError(f"{len(scene.objects):,} objects (limit {limits.MAX_OBJECTS:,})")
     if scene.target not in seen:
-        raise SceneError(f"unknown target {scene.target!r}")
+        raise SceneError(f"unknown target {shown(scene.target)}")
     _check_overlaps(scene.objects)
 
 
 def _validate_shape(o: SceneObject, where: str) -> None:
-    if o.shape not in SHAPES:
+    if not isinstance(o.shape, str) or o.shape not in SHAPES:
         raise SceneError(f"{where}: unknown shape {o.shape!r} (expected one of "
                          f"{', '.join(SHAPES)})")
     if o.mesh is not None and not isinstance(o.mesh, str):
@@ -395,16 +467,16 @@ def _validate_shape(o: SceneObject, where: str) -> None:
 
 
 def _check_overlaps(objects: tuple[SceneObject, ...]) -> None:
+    """Refuse the deepest overlap of two footprints (linear time: :mod:`tamp.overlaps`)."""
     if len(objects) < 2:
         return
-    xy = np.array([(o.x, o.y) for o in objects])
-    r = np.array([o.radius for o in objects])
-    gap = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1)) - (r[:, None] + r)
-    gap[np.tril_indices(len(objects))] = np.inf
-    a, b = np.unravel_index(np.argmin(gap), gap.shape)
-    if gap[a, b] < -OVERLAP_TOLERANCE:
+    xy = np.array([(o.x, o.y) for o in objects], dtype=float)
+    r = np.array([o.radius for o in objects], dtype=float)
+    found = worst_overlap(xy, r, OVERLAP_TOLERANCE)
+    if found is not None:
+        a, b, depth = found
         raise SceneError(f"objects {objects[a].id!r} and {objects[b].id!r} overlap by "
-                         f"{-gap[a, b] * 1000:.1f} mm")
+                         f"{depth * 1000:.1f} mm")
 
 
 def mesh_footprint_radius(mesh_path: str | Path) -> float:
@@ -415,11 +487,7 @@ def mesh_footprint_radius(mesh_path: str | Path) -> float:
     mesh_path : str or Path
         Any file trimesh can read, in metres, with the object's axis along z.
     """
-    import trimesh  # only mesh scenes pay for it
+    from tamp.meshes import load_mesh
 
-    try:
-        mesh = trimesh.load(mesh_path, force="mesh")
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise SceneError(f"cannot read mesh {mesh_path}: {exc}") from None
-    vertices = np.asarray(mesh.vertices)
+    vertices, _ = load_mesh(Path(mesh_path), "mesh")
     return float(np.max(np.hypot(vertices[:, 0], vertices[:, 1])))
