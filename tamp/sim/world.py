@@ -310,7 +310,8 @@ class World:
         object_mass : float
             Mass of every object (kg).
         scene_dir : str or Path, optional
-            Folder that relative mesh paths are resolved against.
+            Folder that relative mesh paths are resolved against; default the folder of the
+            file the scene was loaded from (:attr:`Scene.source_dir`), else the working one.
         verbose : bool
             Let pybullet's C-level output through.
 
@@ -326,7 +327,7 @@ class World:
             raise RuntimeError("pybullet could not connect (is another GUI client open?)")
         world = cls(p=p, client=client, robot=robot, scene=scene, mount=mount,
                     staging=staging if staging is not None else StagingArea(),
-                    scene_dir=Path(scene_dir) if scene_dir is not None else None,
+                    scene_dir=Path(scene_dir) if scene_dir is not None else scene.source_dir,
                     object_mass=object_mass)
         try:
             if gui:
@@ -451,19 +452,15 @@ class World:
                                          physicsClientId=cid)
             rest_z = half[2]
         elif spec.shape == "mesh":
-            import trimesh
+            from tamp.meshes import load_mesh
 
             path = self._mesh_path(spec)
-            try:
-                mesh = trimesh.load(path, force="mesh")
-            except Exception as exc:  # trimesh raises many types for unreadable files
-                raise SceneError(f"object {spec.id!r}: cannot read mesh {path}: {exc}") from None
-            vertices = np.asarray(mesh.vertices, dtype=float)
+            vertices, faces = load_mesh(path, f"object {spec.id!r}")
             # a dynamic body needs a convex shape: pybullet takes the hull of the vertices
             shape = p.createCollisionShape(p.GEOM_MESH, vertices=vertices.tolist(),
                                            physicsClientId=cid)
             visual = p.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(),
-                                         indices=np.asarray(mesh.faces).ravel().tolist(),
+                                         indices=faces.ravel().tolist(),
                                          rgbaColor=rgba, physicsClientId=cid)
             rest_z = -float(vertices[:, 2].min())
         else:
