@@ -47,9 +47,9 @@ def test_a_plain_scene_file_loads_as_a_scenario_without_events(tmp_path: Path) -
 
 
 def test_events_are_due_by_relocation_count_or_by_simulated_time() -> None:
-    by_count, by_time = scenario({"after_relocation": 2, "remove": "o0"},
+    by_count, by_time = scenario({"after_relocation": 1, "remove": "o0"},
                                  {"at_time_s": 10.0, "remove": "o0"}).events
-    assert not by_count.due(1, 100.0) and by_count.due(2, 0.0)
+    assert not by_count.due(0, 100.0) and by_count.due(1, 0.0)
     assert not by_time.due(5, 9.9) and by_time.due(0, 10.0)
 
 
