@@ -113,9 +113,9 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
     _draw_histogram(ax_hist, scene, layout, decision, None if plan is None else plan.method,
                     direction)
     fig.suptitle(title if title is not None else _default_title(scene, plan))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format=fmt, dpi=120)
-    return path
+    from tamp.outputs import write_atomically
+
+    return write_atomically(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120))
 
 
 # --------------------------------------------------------------- choices
