@@ -38,7 +38,7 @@ from concurrent.futures import CancelledError
 from typing import Any
 
 from tamp.bench.process import run_in_subprocess
-from tamp.bench.runner import Backend, Job, Outcome, run_job, versions
+from tamp.bench.runner import Backend, Job, Outcome, Stop, run_job, versions
 
 log = logging.getLogger(__name__)
 
@@ -146,7 +146,9 @@ class DaskBackend(Backend):
             with contextlib.suppress(Exception):
                 client.close(timeout=self.connect_timeout_s)
 
-    def run(self, jobs: Sequence[Job]) -> Generator[Outcome, None, None]:
+    def run(self, jobs: Sequence[Job], stop: Stop | None = None
+            ) -> Generator[Outcome, None, None]:
+        """Submit every job; once ``stop.launching`` is set, cancel what has not finished."""
         if self._client is None:
             raise RuntimeError("DaskBackend.run needs the backend entered (`with backend:`)")
         if not jobs:
@@ -170,6 +172,8 @@ class DaskBackend(Backend):
                     outcome = exc
                 future.release()
                 yield job, outcome
+                if stop is not None and stop.launching.is_set():
+                    return  # the finally clause cancels the rest
         finally:
             if pending:
                 with contextlib.suppress(Exception):

@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from tamp.bench.records import MODES
 from tamp.bench.report import METHOD_ORDER, summarize
+from tamp.outputs import write_atomically
 
 _COLOURS = {"baseline": "#8c8c8c", "gaussian": "#4c72b0", "vfh": "#dd8452",
             "optimal": "#55a868"}
@@ -17,7 +19,8 @@ def write_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
 
     summary = summarize(records)
     written: list[Path] = []
-    for mode in sorted({k[0] for k in summary}):
+    # File names come from fixed sets only: a mode outside MODES names no file.
+    for mode in sorted({k[0] for k in summary} & set(MODES)):
         ns = sorted({k[2] for k in summary if k[0] == mode})
         methods = [m for m in METHOD_ORDER if any(k[:2] == (mode, m) for k in summary)]
         metrics = [("relocations", "relocated obstacles")]
@@ -44,6 +47,8 @@ def write_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             ax.legend(frameon=False)
             for suffix in ("png", "svg"):
                 path = out_dir / f"fig_{metric}_{mode}.{suffix}"
-                fig.savefig(path, dpi=120, metadata={"Date": None} if suffix == "svg" else None)
+                meta = {"Date": None} if suffix == "svg" else None
+                write_atomically(path, lambda tmp, fig=fig, suffix=suffix, meta=meta:
+                                 fig.savefig(tmp, format=suffix, dpi=120, metadata=meta))
                 written.append(path)
     return written

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import statistics
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from tamp.bench.runner import read_records
+from tamp.bench.records import load_records
+from tamp.outputs import write_text
 
 #: Lee et al., Table I: mean (std) over 10 instances per N (execution time in s).
 PAPER = {
@@ -156,14 +159,26 @@ def csv_text(records: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-def write_reports(out_dir: Path, plots: bool = True) -> tuple[Path, Path]:
-    """Write ``summary.md``, ``summary.csv`` (and the Fig. 7 style plots) from the JSONL."""
-    records = read_records(out_dir / "episodes.jsonl")
+def write_reports(out_dir: Path, plots: bool = True,
+                  warn: Callable[[str], None] | None = None) -> tuple[Path, Path]:
+    """Write ``summary.md``, ``summary.csv`` (and the Fig. 7 style plots) from the JSONL.
+
+    Lines of the JSONL that are not valid records, and duplicate keys, are skipped
+    (:mod:`tamp.bench.records`); ``warn`` (default: the log) gets the one-line account.
+    Output names are fixed (``summary.*``, ``fig_<metric>_<mode>.*`` with a mode of
+    :data:`~tamp.bench.records.MODES`); each file is replaced whole, never through a link.
+    """
+    source = out_dir / "episodes.jsonl"
+    found = load_records(source)
+    message = found.warning(source)
+    if message:
+        (warn or logging.getLogger(__name__).warning)(message)
+    records = list(found.records)
     if not records:
-        raise ValueError(f"no episode records in {out_dir / 'episodes.jsonl'}")
+        raise ValueError(f"no episode records in {source}")
     md, table = out_dir / "summary.md", out_dir / "summary.csv"
-    md.write_text(markdown(records))
-    table.write_text(csv_text(records))
+    write_text(md, markdown(records))
+    write_text(table, csv_text(records))
     if plots:
         from tamp.bench.plots import write_plots
 

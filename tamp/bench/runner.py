@@ -13,10 +13,20 @@ the episode). Every method runs on the very same instances. Modes:
     seeds once per process, so that is the only way a seed means the same run twice.
 
 Records are appended to the JSONL file as they finish, so an interrupted batch loses nothing;
-a rerun skips every job whose key is already in the file. A job that raises (or whose worker
-dies) is recorded as a failed episode with the exception as its reason. Every record has
-``gaussian_threshold``: the threshold ``gaussian`` planned with (:func:`gaussian_threshold`),
-``null`` for the other methods, which have none; the field is not part of the key.
+a rerun skips every job whose key is already in the file (how a damaged file is read, and which
+of two records with one key counts: :mod:`tamp.bench.records`). One batch at a time writes a
+file: a second one is refused (:mod:`tamp.bench.lock`). A torn last line, left by a killed
+writer, is repaired before anything is appended.
+
+Interrupts (SIGINT, Ctrl-C, in the main thread): the first stops launching jobs and lets the
+running ones finish and be recorded; the second ends the running episodes, which are then not
+recorded; either way :func:`run_batch` raises :class:`BatchInterrupted` once the backend is
+closed, with every finished record in the file, and a rerun resumes.
+
+A job that raises (or whose worker dies) is recorded as a failed episode with the exception as
+its reason. Every record has ``gaussian_threshold``: the threshold ``gaussian`` planned with
+(:func:`gaussian_threshold`), ``null`` for the other methods, which have none; the field is not
+part of the key.
 
 Where jobs run is a :class:`Backend`: :class:`LocalBackend` (this machine's processes, the
 default) or :class:`tamp.bench.cluster.DaskBackend` (a Dask ``distributed`` scheduler). Both
@@ -34,19 +44,28 @@ Keys (what resume compares):
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
+import os
+import signal
+import sys
+import threading
 import time
-from collections.abc import Generator, Iterable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tamp.bench.lock import exclusive
+from tamp.bench.records import MODES, load_records, read_records, repair_tail
 from tamp.scene import Scene
 
-MODES = ("planar", "kinematic", "physics")
+__all__ = ["MODES", "BatchInterrupted", "Job", "NotRun", "Stop", "read_records", "run_batch",
+           "run_job"]
+_log = logging.getLogger(__name__)
 #: Fields that change from run to run of the same job (excluded when comparing runs).
 TIMING_FIELDS = ("planning_time_s", "wall_time_s", "versions")
 
@@ -222,8 +241,8 @@ def _identity(job: Job) -> dict[str, Any]:
 def failed_record(job: Job, reason: str) -> dict[str, Any]:
     """The record of a job that produced no result (it raised, or its worker died)."""
     return {**_identity(job), "success": False, "failure_reason": reason, "relocations": None,
-            "execution_time_s": None, "planning_time_s": None, "disturbed": None,
-            "wall_time_s": None, "versions": versions()}
+            "proven_optimal": None, "execution_time_s": None, "planning_time_s": None,
+            "disturbed": None, "wall_time_s": None, "versions": versions()}
 
 
 def _run(job: Job) -> dict[str, Any]:
@@ -235,7 +254,8 @@ def _run(job: Job) -> dict[str, Any]:
         return {"success": result.feasible, "failure_reason": result.reason,
                 "relocations": None if result.relocations is None else len(result.relocations),
                 "execution_time_s": None,
-                "planning_time_s": round(result.planning_time_ms / 1e3, 6), "disturbed": 0}
+                "planning_time_s": round(result.planning_time_ms / 1e3, 6), "disturbed": 0,
+                "proven_optimal": result.proven_optimal}
     from dataclasses import replace
 
     from tamp.executor.episode import EpisodeOptions, run_episode
@@ -244,6 +264,7 @@ def _run(job: Job) -> dict[str, Any]:
                       physics=job.mode == "physics")
     episode = run_episode(scene, options)
     return {"success": episode.success, "failure_reason": episode.failure_reason,
+            "proven_optimal": None,  # the executor replans after every pick; see the README
             "relocations": len(episode.relocations),
             "execution_time_s": round(episode.execution_time_s, 3),
             "planning_time_s": round(episode.planning_time_s, 4),
@@ -252,17 +273,44 @@ def _run(job: Job) -> dict[str, Any]:
                                  for d in episode.disturbed]}
 
 
-def read_records(path: Path) -> list[dict[str, Any]]:
-    """Records of a JSONL file; a torn last line (a killed writer) is ignored."""
-    if not path.exists():
-        return []
-    records = []
-    for line in path.read_text().splitlines():
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return records
+class NotRun(Exception):  # noqa: N818 - an outcome, not an error
+    """A job the backend did not run to the end because the batch is stopping: not recorded."""
+
+
+@dataclass(frozen=True)
+class Stop:
+    """How far a batch is asked to stop (set by :func:`run_batch` on SIGINT).
+
+    Attributes
+    ----------
+    launching : threading.Event
+        Set: start no new job.
+    ending : threading.Event
+        Set: end the running episodes now (they are not recorded).
+    """
+
+    launching: threading.Event = field(default_factory=threading.Event)
+    ending: threading.Event = field(default_factory=threading.Event)
+
+
+class BatchInterrupted(Exception):  # noqa: N818 - the user's Ctrl-C, not a fault
+    """A batch stopped by SIGINT, after everything finished was recorded.
+
+    Attributes
+    ----------
+    kept : int
+        Valid records in the file now.
+    new : int
+        Of those, recorded by this batch.
+    left : int
+        Jobs of this batch not recorded (a rerun runs them).
+    out : Path
+    """
+
+    def __init__(self, kept: int, new: int, left: int, out: Path) -> None:
+        super().__init__(f"interrupted: {kept} records kept in {out} ({new} new), {left} "
+                         "episodes left")
+        self.kept, self.new, self.left, self.out = kept, new, left, out
 
 
 class Backend:
@@ -281,7 +329,10 @@ class Backend:
     def __exit__(self, *exc_info: object) -> None:
         return None
 
-    def run(self, jobs: Sequence[Job]) -> Generator[Outcome, None, None]:
+    def run(self, jobs: Sequence[Job], stop: Stop | None = None
+            ) -> Generator[Outcome, None, None]:
+        """Yield an outcome per job; once ``stop.launching`` is set, jobs not started yet may
+        be yielded with a :class:`NotRun` (or not at all)."""
         raise NotImplementedError
 
 
@@ -297,27 +348,46 @@ class LocalBackend(Backend):
 
     workers: int = 2
 
-    def run(self, jobs: Sequence[Job]) -> Generator[Outcome, None, None]:
+    def run(self, jobs: Sequence[Job], stop: Stop | None = None
+            ) -> Generator[Outcome, None, None]:
         from tamp.bench.process import run_in_subprocess
 
+        stop = stop if stop is not None else Stop()
         planar = [j for j in jobs if j.mode == "planar"]
         episodes = [j for j in jobs if j.mode != "planar"]
         if self.workers <= 1:
             for job in planar:
-                yield job, run_job(job)
+                yield job, (NotRun(job.key) if stop.launching.is_set() else run_job(job))
         elif planar:
-            with ProcessPoolExecutor(max_workers=self.workers) as pool:
+            with ProcessPoolExecutor(max_workers=self.workers,
+                                     initializer=_planar_worker_init,
+                                     initargs=(os.getpid(),)) as pool:
                 futures = {pool.submit(run_job, j): j for j in planar}
+                cancelled = False
                 for future in as_completed(futures):
+                    if stop.launching.is_set() and not cancelled:
+                        cancelled = True
+                        for other in futures:
+                            other.cancel()
                     yield futures[future], _outcome(future)
         if episodes:
             with ThreadPoolExecutor(max_workers=self.workers) as threads:
-                futures = {threads.submit(run_in_subprocess, j): j for j in episodes}
+                futures = {threads.submit(run_in_subprocess, j, stop): j for j in episodes}
                 for future in as_completed(futures):
                     yield futures[future], _outcome(future)
 
 
+def _planar_worker_init(parent_pid: int) -> None:
+    """Planar pool workers leave Ctrl-C to the bench and die with it."""
+    from tamp.bench.process import die_with_parent
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid)
+
+
 def _outcome(future: Future) -> dict[str, Any] | BaseException:
+    if future.cancelled():
+        return NotRun("cancelled")
     try:
         return future.result()
     except Exception as exc:  # noqa: BLE001 - the worker died: record it, do not lose it
@@ -325,8 +395,8 @@ def _outcome(future: Future) -> dict[str, Any] | BaseException:
 
 
 def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool = True,
-              progress: bool = True, backend: Backend | None = None
-              ) -> Iterator[dict[str, Any]]:
+              progress: bool = True, backend: Backend | None = None,
+              warn: Callable[[str], None] | None = None) -> Iterator[dict[str, Any]]:
     """Run the jobs not yet in ``out`` and append each record as it finishes; yield them.
 
     Parameters
@@ -344,41 +414,100 @@ def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool 
         Show a tqdm bar on stderr.
     backend : Backend, optional
         Where to run the jobs, e.g. :class:`tamp.bench.cluster.DaskBackend`.
-    """
-    done = {r["key"] for r in read_records(out)} if resume else set()
-    # One record per key: a key given twice (a repeated --n) would otherwise be run twice.
-    todo = list({j.key: j for j in jobs if j.key not in done}.values())
-    backend = LocalBackend(workers) if backend is None else backend
-    with backend as runner:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        if not resume:
-            out.unlink(missing_ok=True)
-        bar = None
-        if progress:
-            from tqdm import tqdm
+    warn : callable, optional
+        Gets one line when ``out`` has lines that are skipped (default: the log).
 
-            bar = tqdm(total=len(todo), unit="episode", dynamic_ncols=True)
-        outcomes = runner.run(todo)
-        try:
-            records = (failed_record(job, f"worker crashed: {type(outcome).__name__}: {outcome}")
-                       if isinstance(outcome, BaseException) else outcome
-                       for job, outcome in outcomes)
-            yield from _append(records, out, bar)
-        finally:
-            outcomes.close()  # now, while the backend is still open (a cluster cancels the rest)
-            if bar is not None:
-                bar.close()
+    Raises
+    ------
+    tamp.bench.lock.LockedError
+        Another live batch writes ``out``; nothing has run.
+    BatchInterrupted
+        SIGINT stopped the batch; every finished record is in ``out``.
+    """
+    backend = LocalBackend(workers) if backend is None else backend
+    stop = Stop()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with exclusive(out.with_name(out.name + ".lock"), str(out)):
+        found = load_records(out) if resume else None
+        if found is not None and found.warning(out):
+            (warn or _log.warning)(found.warning(out))
+        done = {r["key"] for r in found.records} if found is not None else set()
+        # One record per key: a key given twice (a repeated --n) would otherwise be run twice.
+        todo = list({j.key: j for j in jobs if j.key not in done}.values())
+        new = 0
+        with backend as runner:
+            if not resume:
+                out.unlink(missing_ok=True)
+            else:
+                repair_tail(out)
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=len(todo), unit="episode", dynamic_ncols=True)
+            outcomes = runner.run(todo, stop)
+            try:
+                with _sigint_stops(stop, bar):
+                    records = (failed_record(job, f"worker crashed: {type(outcome).__name__}: "
+                                                  f"{outcome}")
+                               if isinstance(outcome, BaseException) else outcome
+                               for job, outcome in outcomes
+                               if not isinstance(outcome, NotRun))
+                    for record in _append(records, out, bar):
+                        new += 1
+                        yield record
+                        if stop.launching.is_set() and not isinstance(runner, LocalBackend):
+                            break  # a cluster backend cancels the rest when closed
+            finally:
+                outcomes.close()  # now, while the backend is still open (a cluster cancels)
+                if bar is not None:
+                    bar.close()
+        if stop.launching.is_set():
+            raise BatchInterrupted(len(load_records(out).records), new, len(todo) - new, out)
+
+
+@contextlib.contextmanager
+def _sigint_stops(stop: Stop, bar: Any) -> Iterator[None]:
+    """While inside, SIGINT sets ``stop.launching``, then ``stop.ending`` (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def say(message: str) -> None:
+        if bar is not None:
+            bar.write(message, file=sys.stderr)
+        else:
+            _log.warning("%s", message)
+
+    def handler(signum: int, frame: object) -> None:
+        if not stop.launching.is_set():
+            stop.launching.set()
+            say("tamp: stopping: no new episodes; the running ones finish and are recorded "
+                "(Ctrl-C again to end them)")
+        elif not stop.ending.is_set():
+            stop.ending.set()
+            say("tamp: ending the running episodes (not recorded; a rerun runs them)")
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _open_append(out: Path) -> Any:
+    """``out`` opened for appending; an existing symbolic link there is refused, not followed."""
+    flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(out, flags, 0o644)
+    except OSError as exc:
+        raise ValueError(f"cannot append to {out} ({exc.strerror}"
+                         + ("; it is a symbolic link" if out.is_symlink() else "") + ")") from None
+    return os.fdopen(fd, "a")
 
 
 def _append(records: Iterable[dict[str, Any]], out: Path, bar) -> Iterator[dict[str, Any]]:
-    if out.exists() and out.stat().st_size:
-        with out.open("rb") as fh:
-            fh.seek(-1, 2)
-            torn = fh.read(1) != b"\n"
-        if torn:  # a killed writer left half a line: end it, so the next record stands alone
-            with out.open("a") as fh:
-                fh.write("\n")
-    with out.open("a") as fh:
+    with _open_append(out) as fh:
         for record in records:
             fh.write(json.dumps(record, sort_keys=True) + "\n")
             fh.flush()

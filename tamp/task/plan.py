@@ -123,6 +123,14 @@ class Plan:
         return tuple(d.object for d in self.decisions if d.object != self.target)
 
     @property
+    def proven_optimal(self) -> bool | None:
+        """For ``optimal``: whether the search finished within its budget, so the plan (or
+        the infeasibility) is proven; ``None`` for the other methods, which prove nothing."""
+        if self.method != "optimal":
+            return None
+        return bool(self.extras.get("exact", False))
+
+    @property
     def first(self) -> Decision | None:
         """The next pick to execute, or ``None`` when there is none."""
         return self.decisions[0] if self.decisions else None
@@ -140,6 +148,8 @@ class Plan:
             for d in self.decisions
         ]
         record["planning_time_ms"] = round(self.planning_time_ms, 4)
+        if self.proven_optimal is not None:
+            record["proven_optimal"] = self.proven_optimal
         if not self.feasible:
             record["reason"] = self.reason
         if self.failed_attempts:
