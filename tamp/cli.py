@@ -1,7 +1,10 @@
 """The ``tamp`` command line.
 
-Every user error (a bad scene, an unknown method, an impossible request) ends as one line on
-stderr and exit code 2, never a traceback; ``--verbose`` turns library logging on.
+Every user error (a bad scene, an unknown method, an impossible request, an output path that
+cannot be written) ends as one line ``tamp: ...`` on stderr and exit code 2, never a
+traceback, and is found before any work starts; ``--verbose`` (before or after the
+subcommand) turns library logging on. Exit codes: 0 done, 1 an episode failed (``run``,
+``demo``) or a file's planning raised (``plan``), 2 bad input, 130 interrupted (``bench``).
 """
 
 from __future__ import annotations
@@ -9,6 +12,7 @@ from __future__ import annotations
 import functools
 import json
 import logging
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -17,13 +21,20 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
+from tamp.outputs import FIGURE_FORMATS, check_file, check_folder
 from tamp.paths import DEFAULT_SCENE
 from tamp.scene import Scene, SceneError
 from tamp.task.methods import METHODS, plan
 
 log = logging.getLogger("tamp")
 
+EXIT_EPISODE_FAILED = 1
 EXIT_USER_ERROR = 2
+#: 128 + SIGINT, as shells report a command ended by Ctrl-C.
+EXIT_INTERRUPTED = 130
+
+_METHOD_HELP = ("Task-layer method: vfh (modified VFH+, the paper), baseline (straight line), "
+                "gaussian (density) or optimal (fewest relocations).")
 
 
 class UserError(click.ClickException):
@@ -42,44 +53,115 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
-        except (SceneError, ValueError, KeyError, FileNotFoundError) as exc:
+        except (SceneError, ValueError, KeyError, OSError) as exc:
             message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-            raise UserError(str(message)) from None
+            if isinstance(exc, OSError) and exc.filename is not None:
+                message = f"{exc.filename}: {exc.strerror}"
+            raise UserError(" ".join(str(message).split())) from None
 
     return wrapper
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def _set_verbose(ctx: click.Context, verbose: bool) -> None:
+    obj = ctx.find_root().ensure_object(dict)
+    if not verbose or obj.get("verbose"):
+        return
+    obj["verbose"] = True
+    logging.getLogger().setLevel(logging.INFO)
+    from tamp.motion.ompl_adapter import set_verbose
+    from tamp.sim.quiet import show_native_output
+
+    set_verbose(True)
+    show_native_output(True)
+
+
+def _verbose_callback(ctx: click.Context, _param: click.Parameter, verbose: bool) -> None:
+    _set_verbose(ctx, verbose)
+
+
+def verbose_option(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``--verbose``/``-v`` after the subcommand too (``tamp plan x.json -v``)."""
+    return click.option("--verbose", "-v", is_flag=True, expose_value=False, is_eager=True,
+                        callback=_verbose_callback,
+                        help="Show library logs and simulator/OMPL output.")(fn)
+
+
+def _check_display(gui: bool) -> None:
+    """``--gui`` needs an X display on Linux (pybullet's GUI is X11 there); fail up front."""
+    if not gui or not sys.platform.startswith("linux"):
+        return
+    display = os.environ.get("DISPLAY")
+    if not display:
+        raise UserError("--gui needs a display, and DISPLAY is not set; run without --gui "
+                        "(or under X, e.g. xvfb-run)")
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("X11")
+    if name is None:
+        return  # cannot probe: let pybullet try
+    try:
+        xlib = ctypes.CDLL(name)
+        xlib.XOpenDisplay.restype = ctypes.c_void_p
+        xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
+        handle = xlib.XOpenDisplay(display.encode())
+    except (OSError, AttributeError):
+        return
+    if not handle:
+        raise UserError(f"--gui needs a display, and DISPLAY={display} cannot be opened; run "
+                        "without --gui")
+    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    xlib.XCloseDisplay(handle)
+
+
+def _warn(message: str) -> None:
+    click.echo(f"tamp: warning: {message}", err=True)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.option("--verbose", "-v", is_flag=True, help="Show library logs and simulator/OMPL output.")
 @click.version_option(package_name="vfh-tamp")
 @click.pass_context
 def main(ctx: click.Context, verbose: bool) -> None:
-    """vfh-tamp: grasp a target in clutter with the modified VFH+ planner."""
+    """vfh-tamp: grasp a target in clutter with the modified VFH+ planner.
+
+    Exit codes: 0 done; 1 an episode failed (run, demo) or planning a file raised (plan);
+    2 bad input or output path (one line "tamp: ..." on stderr); 130 interrupted (bench).
+    """
     ctx.ensure_object(dict)
-    ctx.obj["verbose"] = verbose
-    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    if verbose:
-        from tamp.motion.ompl_adapter import set_verbose
-        from tamp.sim.quiet import show_native_output
-
-        set_verbose(True)
-        show_native_output(True)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    _set_verbose(ctx, verbose)
 
 
-@main.command()
-@click.option("--n", "n", type=click.IntRange(1), required=True, help="Number of objects.")
-@click.option("--seed", type=int, required=True, help="Random seed.")
+@main.command(short_help="Generate a random scene (the paper's distribution).")
+@click.option("--n", "n", type=click.IntRange(1, 20_000), required=True,
+              help="Number of objects, target included.")
+@click.option("--seed", type=click.IntRange(0), required=True,
+              help="Random seed: the same seed gives the same scene.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the scene here instead of stdout.")
 @click.option("--target", "target_rule", type=click.Choice(["blocked", "deepest", "random"]),
               default="blocked", show_default=True, help="How the target is drawn.")
+@click.option("--area", nargs=2, type=click.FloatRange(min=0.05, max=100.0), default=None,
+              metavar="W D", help="Object area width and depth (m); the shelf is 0.1 m wider "
+                                  "and as deep. Default 0.5 0.5 (the paper's); more objects "
+                                  "need more, e.g. --n 50 --area 1.2 1.2.")
+@verbose_option
 @user_errors
-def gen(n: int, seed: int, output: Path | None, target_rule: str) -> None:
-    """Generate a random scene with the paper's distribution."""
+def gen(n: int, seed: int, output: Path | None, target_rule: str,
+        area: tuple[float, float] | None) -> None:
+    """Generate a random scene with the paper's distribution (diameters 6-7.5 cm)."""
     from tamp.generator import GeneratorOptions, generate
 
-    scene = generate(GeneratorOptions(n=n, target_rule=target_rule), seed)
+    if output is not None:
+        check_file(output, "-o")
+    options = GeneratorOptions(n=n, target_rule=target_rule,
+                               **({"area": tuple(area)} if area is not None else {}))
+    try:
+        scene = generate(options, seed)
+    except SceneError as exc:
+        hint = "" if area is not None else "; enlarge the area with --area W D"
+        raise UserError(f"{exc}{hint}") from None
     if output is None:
         click.echo(scene.to_json(), nl=False)
     else:
@@ -87,28 +169,54 @@ def gen(n: int, seed: int, output: Path | None, target_rule: str) -> None:
         click.echo(f"wrote {output} ({n} objects, target {scene.target})", err=True)
 
 
-@main.command("plan")
+_PLAN_HELP = """Plan which obstacles to relocate, in which order, for each SCENE.
+
+\b
+The table has one row per pick, in physical order, the target last:
+  #         pick number
+  object    the object picked
+  approach  world direction it is pulled out along (deg, counter-clockwise from +x)
+  theta     the same direction in the object's approach frame (deg; 0 = towards the
+            robot base, + = the robot's right)
+  for       the object this pick makes room for (- for the target and fallback picks)
+  blockers  the obstacles that blocked the direction first chosen for this object
+--json prints one object per scene instead (README: "tamp plan --json"). Every file is
+planned even when another fails; each failure is one line naming its file, and the exit
+code is then 2 (bad input) or 1 (planning raised).
+"""
+
+
+@main.command("plan", help=_PLAN_HELP, short_help="Plan which obstacles to relocate, per scene.")
 @click.argument("scenes", nargs=-1, required=True,
                 type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
+@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
+              help=_METHOD_HELP)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
+@verbose_option
 def plan_cmd(scenes: tuple[Path, ...], method: str, as_json: bool) -> None:
-    """Plan which obstacles to relocate, in which order, for each SCENE."""
-    failed = 0
+    bad_input = crashed = 0
     for path in scenes:
         try:
             scene = Scene.load(path)
+            result = plan(scene, method)
         except SceneError as exc:
             click.echo(f"tamp: {exc}", err=True)
-            failed += 1
+            bad_input += 1
             continue
-        result = plan(scene, method)
+        except Exception as exc:  # noqa: BLE001 - one file's fault must not stop the batch
+            log.debug("planning %s", path, exc_info=True)
+            click.echo(f"tamp: {path}: planning failed: {type(exc).__name__}: "
+                       f"{' '.join(str(exc).split())[:200]}", err=True)
+            crashed += 1
+            continue
         if as_json:
             click.echo(json.dumps(result.to_json_dict(str(path))))
         else:
             click.echo(_plan_table(str(path), result))
-    if failed:
+    if bad_input:
         sys.exit(EXIT_USER_ERROR)
+    if crashed:
+        sys.exit(EXIT_EPISODE_FAILED)
 
 
 def _plan_table(label: str, result: Any) -> str:
@@ -126,16 +234,19 @@ def _plan_table(label: str, result: Any) -> str:
     return "\n".join(lines)
 
 
-@main.command()
+@main.command(short_help="Draw a scene top-down with its plan and histogram.")
 @click.argument("scene_path", metavar="SCENE", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
+@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
+              help=_METHOD_HELP)
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
-              required=True, help="Figure file (.png or .svg).")
+              required=True, help="Figure file: .png, .svg or .pdf.")
+@verbose_option
 @user_errors
 def show(scene_path: Path, method: str, output: Path) -> None:
     """Draw SCENE top-down with the chosen plan and the target's histogram."""
     from tamp.viz.topdown import draw_plan
 
+    check_file(output, "-o", FIGURE_FORMATS)
     scene = Scene.load(scene_path)
     result = plan(scene, method)
     draw_plan(scene, result, output, title=f"{scene.name} ({method})")
@@ -180,37 +291,65 @@ _PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); def
                  "motion layer's, rrt (fastest on scripts/bench_motion.py).")
 
 
-@main.command()
+_SIZE_HELP = "Recording size in pixels, width and height."
+
+
+def _recorder(record: Path | None, size: tuple[int, int]) -> Any:
+    """The frame recorder of ``--record``, its path, format and size checked (None: none)."""
+    from tamp.sim.camera import CameraOptions, GifRecorder, check_recording
+
+    if record is None:
+        return None
+    check_recording(record, size)
+    check_file(record, "--record")
+    return GifRecorder(record, camera=CameraOptions(width=size[0], height=size[1]))
+
+
+def _not_fired(scenario: Any, result: Any) -> list[str]:
+    from tamp.scenario import events_not_fired
+
+    return [e.describe() for e in events_not_fired(scenario, result.events_applied)]
+
+
+@main.command(short_help="Run one episode in the simulator (physics or kinematic).")
 @click.argument("path", metavar="SCENE_OR_SCENARIO",
                 type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
+@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
+              help=_METHOD_HELP)
 @click.option("--planner", default=None, help=_PLANNER_HELP)
-@click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(0), default=0, show_default=True,
+              help="Episode seed (IK restarts, OMPL): the same seed gives the same episode.")
 @click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics.")
 @click.option("--time-limit", type=click.FloatRange(min=0.01), default=2.0, show_default=True,
               help="OMPL budget per query (s); a failed query is retried with 4x.")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
 @click.option("--record", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write a GIF of the episode.")
+              help="Write a recording of the episode: .gif, or .mp4 with the video extra.")
+@click.option("--size", nargs=2, type=int, default=(640, 480), show_default=True,
+              metavar="W H", help=_SIZE_HELP)
 @click.option("--json", "as_json", is_flag=True, help="Print the episode result as JSON.")
+@verbose_option
 @click.pass_context
 @user_errors
 def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: int,
         kinematic: bool, time_limit: float, gui: bool, record: Path | None,
-        as_json: bool) -> None:
+        size: tuple[int, int], as_json: bool) -> None:
     """Run one relocate-and-retrieve episode in the simulator."""
     from tamp.executor.episode import run_episode
     from tamp.scenario import Scenario
-    from tamp.sim.camera import GifRecorder
 
+    _check_display(gui)
+    recorder = _recorder(record, size)
     scenario = Scenario.load(path)
     options = _episode_options(method, planner, seed, kinematic, time_limit)
-    recorder = GifRecorder(record) if record is not None else None
     result = run_episode(scenario, options, on_frame=recorder, gui=gui, label=str(path))
+    not_fired = _not_fired(scenario, result)
     if as_json:
-        click.echo(json.dumps(result.to_json_dict()))
+        click.echo(json.dumps({**result.to_json_dict(), "events_not_fired": not_fired}))
     else:
         click.echo(_episode_summary(result))
+        if not_fired:
+            click.echo("  events not fired: " + "; ".join(not_fired))
     if recorder is not None:
         recorder.save()
         click.echo(f"gif: {record}", err=as_json)
@@ -218,26 +357,33 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
         sys.exit(1)
 
 
-@main.command()
-@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True)
+@main.command(short_help="Run the bundled scene end to end (GIF and figure).")
+@click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
+              help=_METHOD_HELP)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("out/demo"), show_default=True)
+              default=Path("out/demo"), show_default=True,
+              help="Folder for episode.gif and plan.png.")
 @click.option("--kinematic", is_flag=True, help="Skip physics (faster).")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
+@click.option("--size", nargs=2, type=int, default=(640, 480), show_default=True,
+              metavar="W H", help=_SIZE_HELP)
+@verbose_option
 @user_errors
-def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
+def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int, int]) -> None:
     """Run the bundled 10-object scene end to end; write a GIF and a top-down figure."""
     from tamp.executor.episode import run_episode
-    from tamp.sim.camera import GifRecorder
     from tamp.viz.topdown import draw_plan
 
+    _check_display(gui)
+    check_folder(out_dir, "--out")
+    for name in ("plan.png", "episode.gif"):
+        check_file(out_dir / name, "--out")
+    recorder = _recorder(out_dir / "episode.gif", size)
     scene = Scene.load(DEFAULT_SCENE)
-    out_dir.mkdir(parents=True, exist_ok=True)
     figure = out_dir / "plan.png"
     draw_plan(scene, plan(scene, method), figure, title=f"{scene.name} ({method})")
     click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
-    recorder = GifRecorder(out_dir / "episode.gif")
     result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0),
                          on_frame=recorder, gui=gui, label=str(DEFAULT_SCENE))
     click.echo(_episode_summary(result))
@@ -302,7 +448,7 @@ class _ListOptions(click.Command):
         return super().parse_args(ctx, expanded)
 
 
-@main.command(cls=_ListOptions)
+@main.command(cls=_ListOptions, short_help="Run every method on the same seeded instances.")
 @click.option("--n", "n_values", type=click.IntRange(2), multiple=True,
               default=(4, 6, 8, 10), show_default=True,
               help="Object counts: --n 4 6 8 (or the flag repeated).")
@@ -325,15 +471,22 @@ class _ListOptions(click.Command):
               required=True, help="Folder for episodes.jsonl and the reports.")
 @click.option("--resume/--no-resume", default=True, show_default=True,
               help="Skip episodes already in the JSONL.")
+@verbose_option
 @click.pass_context
 @user_errors
 def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None,
           seeds: int | None, seed_range: str | None, methods: tuple[str, ...], mode: str,
           workers: int, cluster: str | None, out_dir: Path, resume: bool) -> None:
-    """Run every method on the same seeded instances; append JSONL; write the reports."""
-    from tamp.bench.report import write_reports
-    from tamp.bench.runner import run_batch
+    """Run every method on the same seeded instances; append JSONL; write the reports.
 
+    Ctrl-C stops launching episodes and lets the running ones finish; a second Ctrl-C ends
+    them. Every finished record stays in DIR/episodes.jsonl (exit 130); the same command
+    resumes. One bench at a time may write a folder.
+    """
+    from tamp.bench.report import write_reports
+    from tamp.bench.runner import BatchInterrupted, run_batch
+
+    check_folder(out_dir, "--out")
     # One episode per scene file unless asked: a file is one instance, not a distribution.
     seed_values = _seeds(seeds, seed_range, default=1 if scenes_dir is not None else 10)
     jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir)
@@ -343,8 +496,15 @@ def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None
 
         backend = DaskBackend(cluster, verbose=(ctx.obj or {}).get("verbose", False))
     out = out_dir / "episodes.jsonl"
-    finished = _drain(run_batch(jobs, out, workers=workers, resume=resume, backend=backend))
-    md, table = write_reports(out_dir)
+    try:
+        finished = _drain(run_batch(jobs, out, workers=workers, resume=resume, backend=backend,
+                                    warn=_warn))
+    except BatchInterrupted as stopped:
+        click.echo(f"tamp: interrupted: {stopped.kept} finished episodes kept in {out} "
+                   f"({stopped.new} new, {stopped.left} not run); run the same command again "
+                   "to resume", err=True)
+        sys.exit(EXIT_INTERRUPTED)
+    md, table = write_reports(out_dir, warn=lambda message: None)  # warned once above
     click.echo(f"{finished} new episodes ({len(jobs)} requested) in {out}; reports: {md}, "
                f"{table}")
 
@@ -359,14 +519,22 @@ def _drain(records: Any) -> int:
         raise UserError(str(exc)) from None
 
 
-@main.command()
+@main.command(short_help="Regenerate the reports of a bench folder from its JSONL.")
 @click.argument("out_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
+@verbose_option
 @user_errors
 def report(out_dir: Path) -> None:
-    """Regenerate DIR/summary.md and DIR/summary.csv from DIR/episodes.jsonl alone."""
+    """Regenerate DIR/summary.md and DIR/summary.csv from DIR/episodes.jsonl alone.
+
+    Lines that are not valid records, and repeated keys (the first counts), are skipped with
+    a one-line warning; the rest is reported. Existing symbolic links among the outputs are
+    replaced, never followed.
+    """
     from tamp.bench.report import write_reports
 
-    md, table = write_reports(out_dir)
+    if not out_dir.is_dir():
+        raise UserError(f"{out_dir}: not a directory")
+    md, table = write_reports(out_dir, warn=_warn)
     click.echo(f"wrote {md} and {table}")
 
 
