@@ -160,8 +160,8 @@ def gen(n: int, seed: int, output: Path | None, target_rule: str,
     try:
         scene = generate(options, seed)
     except SceneError as exc:
-        hint = "" if area is not None else "; enlarge the area with --area W D"
-        raise UserError(f"{exc}{hint}") from None
+        raise UserError(str(exc).replace("GeneratorOptions.area", "the area (--area W D)")
+                        ) from None
     if output is None:
         click.echo(scene.to_json(), nl=False)
     else:

@@ -22,7 +22,7 @@ class OutputError(ValueError):
     """An output path or format that cannot be written; one line for the user."""
 
 
-def check_folder(folder: Path, option: str) -> Path:
+def check_folder(folder: Path, option: str, named: Path | None = None) -> Path:
     """Check that ``folder`` is, or can be created as, a writable directory.
 
     Parameters
@@ -30,6 +30,8 @@ def check_folder(folder: Path, option: str) -> Path:
     folder : Path
     option : str
         The command-line option that named it, for the message.
+    named : Path, optional
+        What the option named, if not ``folder`` itself (a file in it).
 
     Raises
     ------
@@ -37,17 +39,18 @@ def check_folder(folder: Path, option: str) -> Path:
         Some part of it is a file (or a dangling link), or the nearest existing folder
         cannot be written.
     """
+    label = f"{option} {named if named is not None else folder}"
     probe = folder
     while not probe.exists():
         if probe.is_symlink():
-            raise OutputError(f"{option} {folder}: {probe} is a broken symbolic link")
+            raise OutputError(f"{label}: {probe} is a broken symbolic link")
         if probe.parent == probe:
             break
         probe = probe.parent
     if not probe.is_dir():
-        raise OutputError(f"{option} {folder}: {probe} is not a directory")
+        raise OutputError(f"{label}: {probe} is not a directory")
     if not os.access(probe, os.W_OK | os.X_OK):
-        raise OutputError(f"{option} {folder}: {probe} is not writable")
+        raise OutputError(f"{label}: {probe} is not writable")
     return folder
 
 
@@ -73,7 +76,7 @@ def check_file(path: Path, option: str, formats: Sequence[str] = ()) -> Path:
                           f"(expected {', '.join(formats)})")
     if path.is_dir():
         raise OutputError(f"{option} {path}: is a directory")
-    check_folder(path.parent, option)
+    check_folder(path.parent, option, named=path)
     return path
 
 
