@@ -13,6 +13,7 @@ from click.testing import CliRunner
 from tamp.cli import main
 from tamp.paths import SCENES_DIR
 from tamp.scene import Scene
+from tamp.task.methods import plan
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -40,14 +41,20 @@ def test_gen_is_deterministic_for_a_seed() -> None:
     assert len(scene.objects) == 10
 
 
-def test_plan_json_prints_one_record_per_scene_in_input_order(scene_files: list[Path]) -> None:
-    result = CliRunner().invoke(main, ["plan", *map(str, scene_files), "--json"])
+@pytest.mark.parametrize("method", ["vfh", "optimal"])
+def test_plan_json_prints_one_record_per_scene_in_input_order(scene_files: list[Path],
+                                                              method: str) -> None:
+    result = CliRunner().invoke(main, ["plan", *map(str, scene_files), "--json",
+                                       "--method", method])
     assert result.exit_code == 0, result.output
     records = [json.loads(line) for line in result.output.splitlines()]
     assert [r["scene"] for r in records] == [str(p) for p in scene_files]
+    # optimal alone says whether its search finished within budget (README contract).
+    extra = {"proven_optimal"} if method == "optimal" else set()
     for record in records:
         assert set(record) == {"scene", "method", "target", "relocations", "decisions",
-                               "planning_time_ms"}
+                               "planning_time_ms"} | extra
+        assert record.get("proven_optimal", True) is True
         assert [d["object"] for d in record["decisions"]] == record["relocations"] + \
             [record["target"]]
         assert all(0.0 <= d["approach_deg"] < 360.0 for d in record["decisions"])
@@ -117,3 +124,53 @@ def test_an_episode_prints_no_simulator_or_planner_noise_unless_verbose() -> Non
     loud = run("--verbose", "run", single, "--kinematic")
     assert "pybullet build time" in loud.stdout + loud.stderr
     assert "Info:    RRT: " in loud.stdout + loud.stderr  # OMPL's log, with the default planner
+
+
+def test_proven_optimal_is_false_when_the_budget_runs_out_and_true_otherwise() -> None:
+    from tamp.generator import GeneratorOptions, generate
+    from tamp.task.optimal import OptimalOptions, plan_optimal
+
+    scene = generate(GeneratorOptions(n=10), 0)
+    assert plan_optimal(scene).proven_optimal is True
+    starved = plan_optimal(scene, OptimalOptions(max_expansions=1))
+    assert starved.proven_optimal is False
+    assert starved.to_json_dict()["proven_optimal"] is False
+    assert plan(scene, "vfh").proven_optimal is None
+    assert "proven_optimal" not in plan(scene, "vfh").to_json_dict()
+
+
+def test_bench_records_carry_proven_optimal_for_optimal_only(tmp_path: Path) -> None:
+    from tamp.bench.runner import Job, run_job
+
+    assert run_job(Job(6, 0, "optimal", "planar"))["proven_optimal"] is True
+    assert run_job(Job(6, 0, "vfh", "planar"))["proven_optimal"] is None
+
+
+def test_help_names_every_command_in_full_and_explains_the_plan_columns() -> None:
+    top = CliRunner().invoke(main, ["--help"]).output
+    commands = top.split("Commands:")[1]
+    assert "..." not in commands
+    assert {"bench", "demo", "gen", "plan", "report", "run", "show"} <= set(commands.split())
+    plan_help = CliRunner().invoke(main, ["plan", "--help"]).output
+    for column in ("theta", "for", "blockers", "approach"):
+        assert f"  {column}" in plan_help
+    assert ".png, .svg or .pdf" in CliRunner().invoke(main, ["show", "--help"]).output
+    run_help = CliRunner().invoke(main, ["run", "--help"]).output
+    assert "Episode seed" in run_help and "Task-layer method" in run_help
+
+
+def test_verbose_is_accepted_after_the_subcommand_too() -> None:
+    after = run("gen", "--n", "3", "--seed", "1", "--verbose")
+    before = run("--verbose", "gen", "--n", "3", "--seed", "1")
+    assert after.returncode == before.returncode == 0, after.stderr
+    assert after.stdout == before.stdout
+
+
+def test_gen_takes_fifty_objects_in_a_larger_area() -> None:
+    refused = CliRunner().invoke(main, ["gen", "--n", "50", "--seed", "0"])
+    assert refused.exit_code == 2 and "--area W D" in refused.stderr
+    result = CliRunner().invoke(main, ["gen", "--n", "50", "--seed", "0", "--area", "1.2",
+                                       "1.2"])
+    assert result.exit_code == 0, result.output
+    scene = Scene.from_json(result.stdout)
+    assert len(scene.objects) == 50 and scene.shelf.depth == 1.2

@@ -90,3 +90,28 @@ def test_an_unreadable_or_malformed_file_is_refused_with_its_path(tmp_path: Path
         Scenario.load(bad)
     with pytest.raises(SceneError, match="cannot read"):
         Scenario.load(tmp_path / "missing.json")
+
+
+def test_events_that_did_not_fire_are_named_one_for_one() -> None:
+    from tamp.scenario import events_not_fired
+
+    story = scenario({"after_relocation": 1, "remove": "o0"},
+                     {"at_time_s": 10.0, "remove": "o0"},
+                     {"at_time_s": 10.0, "remove": "o0"})
+    applied = [story.events[1].describe()]
+    assert events_not_fired(story, applied) == (story.events[0], story.events[2])
+    assert events_not_fired(story, [e.describe() for e in story.events]) == ()
+
+
+def test_a_due_event_that_meets_the_world_of_its_time_is_a_conflict() -> None:
+    from tamp.scenario import Event, conflict
+    from tamp.scene import SceneObject
+
+    now = Scene.from_dict(SCENE)  # o0 at (0.3, 0.1), the target o1 at (0.3, 0.3)
+    onto_o0 = Event("appear", "o9", after_relocation=1,
+                    new_object=SceneObject("o9", 0.3, 0.12, 0.03))
+    assert conflict(onto_o0, now) == "o9 would overlap o0 by 40.0 mm"
+    assert conflict(onto_o0, now.without(["o0"])) is None, "o0 was relocated by then"
+    move = Event("move", "o0", after_relocation=1, to=(0.1, 0.4))
+    assert conflict(move, now) is None
+    assert conflict(move, now.without(["o0"])) == "o0 is not on the shelf"
