@@ -11,6 +11,7 @@ import importlib.util
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -93,24 +94,34 @@ def render(world: World, options: CameraOptions | None = None) -> np.ndarray:
 class GifRecorder:
     """A frame hook (see :mod:`tamp.sim.control`) that collects frames and writes a recording.
 
+    Frames are kept as 256-colour palette images (quantized as they come, a third of the
+    memory of RGB: a 150 s episode at 640x480 holds about 600 frames, 180 MB), then written
+    as a GIF, or streamed into an MP4.
+
     Attributes
     ----------
     path : Path
         Output file: ``.gif`` or ``.mp4`` (checked by :func:`check_recording`).
     camera : CameraOptions
     playback_speed : float
-        How many times faster than simulated time the GIF plays.
-    frames : list of ndarray
+        How many times faster than simulated time the recording plays.
+    frames : list of PIL.Image.Image
+        Palette ("P" mode) frames.
+    times : list of float
+        Simulated time of each frame (s).
     """
 
     path: Path
     camera: CameraOptions = field(default_factory=CameraOptions)
     playback_speed: float = 4.0
-    frames: list[np.ndarray] = field(default_factory=list)
+    frames: list[Any] = field(default_factory=list)
     times: list[float] = field(default_factory=list)
 
     def __call__(self, world: World, time_s: float) -> None:
-        self.frames.append(render(world, self.camera))
+        from PIL import Image
+
+        rgb = render(world, self.camera)
+        self.frames.append(Image.fromarray(rgb).quantize(256, method=Image.Quantize.FASTOCTREE))
         self.times.append(time_s)
 
     def save(self) -> Path:
@@ -119,22 +130,26 @@ class GifRecorder:
         A GIF gives each frame its simulated interval divided by the speed-up; an MP4 plays
         at the constant rate of the median interval.
         """
-        import imageio.v3 as iio
-
         from tamp.outputs import write_atomically
 
         if not self.frames:
             raise ValueError("no frames recorded")
         gaps = np.diff(np.asarray(self.times + [self.times[-1] + 0.25]))
-        frames = np.stack(self.frames)
         if self.path.suffix.lower() == ".mp4":
             fps = float(np.clip(self.playback_speed / max(float(np.median(gaps)), 1e-3), 1, 60))
-            write_atomically(self.path, lambda tmp: iio.imwrite(
-                tmp, frames, plugin="FFMPEG", fps=fps, macro_block_size=2))
+            write_atomically(self.path, lambda tmp: self._write_mp4(tmp, fps))
         else:
-            durations_ms = np.clip(gaps / self.playback_speed * 1000.0, 20, 2000).tolist()
-            duration = durations_ms if len(durations_ms) > 1 else durations_ms[0]
-            write_atomically(self.path, lambda tmp: iio.imwrite(
-                tmp, frames, extension=".gif", duration=duration, loop=0))
+            durations_ms = np.clip(gaps / self.playback_speed * 1000.0, 20, 2000)
+            durations = [int(round(d)) for d in durations_ms]
+            write_atomically(self.path, lambda tmp: self.frames[0].save(
+                tmp, format="GIF", save_all=True, append_images=self.frames[1:],
+                duration=durations if len(durations) > 1 else durations[0], loop=0))
         _log.info("wrote %d frames to %s", len(self.frames), self.path)
         return self.path
+
+    def _write_mp4(self, path: Path, fps: float) -> None:
+        import imageio.v2 as iio2
+
+        with iio2.get_writer(path, format="FFMPEG", fps=fps, macro_block_size=2) as writer:
+            for frame in self.frames:  # one RGB frame at a time: memory stays at the palette's
+                writer.append_data(np.asarray(frame.convert("RGB")))
