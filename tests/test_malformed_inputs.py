@@ -201,6 +201,8 @@ OUTPUT_CASES: dict[str, tuple[list[str], str]] = {
                                 "not a directory"),
     "demo-out-under-a-file": (["demo", "--out", "{file}/sub"], "not a directory"),
     "gui-without-a-display": (["run", "{scene}", "--gui", "--kinematic"], "--gui needs a display"),
+    "demo-gui-without-a-display": (["demo", "--gui", "--out", "{dir}/demo"],
+                                   "--gui needs a display"),
 }
 
 
