@@ -200,7 +200,7 @@ def plan_cmd(scenes: tuple[Path, ...], method: str, as_json: bool) -> None:
             scene = Scene.load(path)
             result = plan(scene, method)
         except SceneError as exc:
-            click.echo(f"tamp: {exc}", err=True)
+            click.echo(f"tamp: {' '.join(str(exc).split())}", err=True)  # one line, always
             bad_input += 1
             continue
         except Exception as exc:  # noqa: BLE001 - one file's fault must not stop the batch
