@@ -27,7 +27,9 @@ The blocking model (DESIGN.md, task layer)
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +39,64 @@ from tamp.scene import Scene
 MIN_FREE_WIDTH = 1e-9
 #: theta beyond which nothing is ever considered (rad); wall intervals extend to it.
 _FAR = math.pi
+#: Up to this many objects the pair arrays are precomputed whole; above it they are computed a
+#: row at a time when first asked for (:class:`PairRows`): 3 N^2 floats are 96 MB at 2,000
+#: objects but 2.4 GB at 10,000. Both give bit-identical values (the same element-wise
+#: operations), so the limit changes memory and speed, never a plan.
+DENSE_LIMIT = 2000
+#: Rows a :class:`PairRows` keeps (least recently used dropped first).
+ROWS_KEPT = 256
+
+
+class PairRows:
+    """The pair arrays of a large layout, one row (object i being pulled out) at a time.
+
+    Row i of distance, beta and gamma is computed on first use, exactly as the dense arrays
+    are (:meth:`Layout.from_scene`), and the last :data:`ROWS_KEPT` rows are kept.
+    """
+
+    def __init__(self, world_xy: np.ndarray, radius: np.ndarray, phi0: np.ndarray,
+                 clearance: float) -> None:
+        self._xy, self._r, self._phi0, self._c = world_xy, radius, phi0, clearance
+        self._kept: OrderedDict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
+
+    @property
+    def n(self) -> int:
+        return len(self._r)
+
+    def row(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(distance, beta, gamma) of object i against every object, read-only."""
+        found = self._kept.get(i)
+        if found is not None:
+            self._kept.move_to_end(i)
+            return found
+        delta = self._xy - self._xy[i]
+        distance = np.hypot(delta[:, 0], delta[:, 1])
+        beta = wrap(np.arctan2(delta[:, 1], delta[:, 0]) - self._phi0[i])
+        reach = self._r[i] + self._c[0] + self._c[1] + self._r
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gamma = np.arcsin(np.where(distance > reach, reach / distance, 1.0))
+        for a in (distance, beta, gamma):
+            a.flags.writeable = False
+        self._kept[i] = (distance, beta, gamma)
+        if len(self._kept) > ROWS_KEPT:
+            self._kept.popitem(last=False)
+        return distance, beta, gamma
+
+
+class PairView:
+    """One pair array of a :class:`PairRows`, indexed like the dense one: ``[i]``, ``[i, j]``."""
+
+    def __init__(self, rows: PairRows, which: int) -> None:
+        self._rows, self._which = rows, which
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self._rows.n, self._rows.n)
+
+    def __getitem__(self, key: Any) -> Any:
+        i, rest = key if isinstance(key, tuple) else (key, slice(None))
+        return self._rows.row(int(i))[self._which][rest]
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +104,9 @@ class Layout:
     """Array view of a scene for the task layer, with every pairwise quantity precomputed.
 
     Arrays are read-only. Pair arrays are indexed ``[i, j]``: object i being pulled out, obstacle
-    j. Precomputing them (O(N^2) once per scene) keeps a decision in the tens of microseconds.
+    j. Precomputing them (O(N^2) once per scene) keeps a decision in the tens of microseconds;
+    above :data:`DENSE_LIMIT` objects they are :class:`PairView` rows computed on demand, so
+    memory stays linear in N.
 
     Attributes
     ----------
@@ -86,9 +148,9 @@ class Layout:
     shelf_width: float
     target: int
     phi0: np.ndarray
-    distance: np.ndarray
-    beta: np.ndarray
-    gamma: np.ndarray
+    distance: np.ndarray | PairView
+    beta: np.ndarray | PairView
+    gamma: np.ndarray | PairView
     window: np.ndarray
 
     @classmethod
@@ -100,22 +162,29 @@ class Layout:
         half_angle = math.radians(scene.robot.approach_half_angle_deg)
         to_base = base_xy - world_xy
         phi0 = np.arctan2(to_base[:, 1], to_base[:, 0])
-        delta = world_xy[None, :, :] - world_xy[:, None, :]
-        distance = np.hypot(delta[..., 0], delta[..., 1])
-        beta = wrap(np.arctan2(delta[..., 1], delta[..., 0]) - phi0[:, None])
-        reach = radius[:, None] + r_s + r_g + radius[None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gamma = np.arcsin(np.where(distance > reach, reach / distance, 1.0))
+        pairs: tuple[Any, Any, Any]
+        if len(radius) <= DENSE_LIMIT:
+            delta = world_xy[None, :, :] - world_xy[:, None, :]
+            distance = np.hypot(delta[..., 0], delta[..., 1])
+            beta = wrap(np.arctan2(delta[..., 1], delta[..., 0]) - phi0[:, None])
+            reach = radius[:, None] + r_s + r_g + radius[None, :]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                gamma = np.arcsin(np.where(distance > reach, reach / distance, 1.0))
+            for a in (distance, beta, gamma):
+                a.flags.writeable = False
+            pairs = (distance, beta, gamma)
+        else:
+            rows = PairRows(world_xy, radius, phi0, (r_s, r_g))
+            pairs = (PairView(rows, 0), PairView(rows, 1), PairView(rows, 2))
         window = np.array([_open_window(x0, y0, r + r_s + r_g, scene.shelf.width, p, half_angle)
                            for (x0, y0), r, p in zip(world_xy.tolist(), radius.tolist(),
                                                      phi0.tolist(), strict=True)]).reshape(-1, 2)
-        arrays = (world_xy, radius, base_xy, phi0, distance, beta, gamma, window)
-        for a in arrays:
+        for a in (world_xy, radius, base_xy, phi0, window):
             a.flags.writeable = False
         return cls(ids=scene.ids, world_xy=world_xy, radius=radius, base_xy=base_xy,
                    gripper_radius=r_g, safety_margin=r_s, half_angle=half_angle,
                    shelf_width=scene.shelf.width, target=scene.ids.index(scene.target),
-                   phi0=phi0, distance=distance, beta=beta, gamma=gamma, window=window)
+                   phi0=phi0, distance=pairs[0], beta=pairs[1], gamma=pairs[2], window=window)
 
     @property
     def n(self) -> int:
