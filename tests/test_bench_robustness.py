@@ -235,3 +235,18 @@ def test_a_symlinked_results_file_is_refused_not_followed(tmp_path: Path) -> Non
                                        "--workers", "1", "--out", str(out)])
     assert result.exit_code == 2 and "symbolic link" in result.stderr, result.output
     assert victim.read_text() == ""
+
+
+def test_a_bench_running_on_an_out_refuses_a_second_one(tmp_path: Path) -> None:
+    out, started = tmp_path / "bench", tmp_path / "started.txt"
+    first = start_bench(out, started, sleep=60.0, seeds=2)
+    try:
+        wait_for(lambda: len(starts(started)) == 2)
+        second = CliRunner().invoke(main, ["bench", "--n", "4", "--seeds", "1", "--methods",
+                                           "vfh", "--workers", "1", "--out", str(out)])
+        assert second.exit_code == 2, second.output
+        assert f"another tamp bench (pid {first.pid})" in second.stderr
+        assert second.stderr.count("\n") == 1 and not read_records(out / "episodes.jsonl")
+    finally:
+        first.kill()
+        first.communicate()
