@@ -43,7 +43,7 @@ from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
 from tamp.executor.result import Disturbance, EpisodeResult, Step
 from tamp.motion.ompl_adapter import seed_ompl
-from tamp.scenario import Event, Scenario
+from tamp.scenario import Event, Scenario, conflict
 from tamp.scene import Scene, SceneError
 from tamp.sim.control import Controller, ControlOptions, FrameHook
 from tamp.sim.interpreter import SegmentInterpreter
@@ -159,10 +159,19 @@ class _Episode:
 
     # ------------------------------------------------------------------ events
     def apply_due_events(self) -> None:
+        """Apply the scenario events that are due; one the world no longer allows is skipped
+        (it is then reported as not fired)."""
         for event in [e for e in self.pending
                       if e.due(len(self.relocated), self.controller.time_s)]:
             self.pending.remove(event)
             w = self.world
+            try:
+                reason = conflict(event, w.observe_scene(self.scene0))
+            except SceneError as exc:
+                reason = str(exc)
+            if reason is not None:
+                _log.warning("event %s skipped: %s", event.describe(), reason)
+                continue
             if event.action == "move" and event.object_id in w.object_ids:
                 assert event.to is not None
                 w.set_object_pose(event.object_id, w.standing_pose(event.object_id, *event.to))
