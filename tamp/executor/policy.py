@@ -74,23 +74,19 @@ class PolicyOptions:
         Spacing of the alternative directions tried for one pick (deg).
     max_directions : int
         Directions tried per pick.
-    search_half_angle_deg : float
-        Half-angle (deg) of the cone of directions searched for a pick whose fingers clear
-        every neighbour, around the direction to the robot base. Wider than the task layer's
-        workspace cone (45 deg): two side-by-side objects often can only be separated by
-        pulling one of them out at a slant; IK decides what the arm reaches.
     max_blocked_directions : int
         Directions tried when the hand's footprint meets a neighbour in every direction
         (the footprint is conservative; the 3D checks decide).
     shelf_spots : int
         Spots inside the shelf tried for an obstacle once no staging slot takes it.
     hand : HandModel
-        The robot hand whose footprint orders the directions and drives the footprint search.
+        The robot hand whose footprint orders the directions and drives the footprint search;
+        its ``cone_deg`` is the cone searched (wider than the task layer's 45 deg: two
+        side-by-side objects often part only at a slant; IK decides what the arm reaches).
     """
 
     direction_step_deg: float = 5.0
     max_directions: int = 8
-    search_half_angle_deg: float = 70.0
     max_blocked_directions: int = 3
     shelf_spots: int = 6
     hand: HandModel = PRESHAPED
@@ -150,8 +146,7 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
     i = layout.index(decision.object)
     phi0 = float(layout.phi0[i])
     planned = math.radians(decision.theta_deg)
-    half = math.radians(max(scene.robot.approach_half_angle_deg,
-                            options.search_half_angle_deg))
+    half = math.radians(options.hand.half_angle_deg(scene.robot.approach_half_angle_deg))
     free = [(math.radians(lo), math.radians(hi)) for lo, hi in decision.free_deg]
     degrees = range(-int(math.degrees(half)), int(math.degrees(half)) + 1)
     grid_thetas = [math.radians(k) for k in degrees]
@@ -356,7 +351,7 @@ class RoundPolicy:
         relocated before.
         """
         scene, layout = self.scene, self.layout
-        half = max(scene.robot.approach_half_angle_deg, self.options.search_half_angle_deg)
+        half = self.options.hand.half_angle_deg(scene.robot.approach_half_angle_deg)
         picks = hand_clearing(scene, object_id, half_angle_deg=half, hand=self.options.hand,
                               excluded={object_id: tuple(self._unreachable)})
         if picks is None or len(picks) < 2 or picks[0].object in self.tried:

@@ -186,7 +186,7 @@ class Layout:
         radius = np.array([o.radius for o in scene.objects], dtype=float)
         base_xy = np.array(scene.robot.base, dtype=float)
         r_g, r_s = scene.robot.gripper_radius, scene.safety_margin
-        half_angle = math.radians(scene.robot.approach_half_angle_deg)
+        half_angle = math.radians(hand.half_angle_deg(scene.robot.approach_half_angle_deg))
         to_base = base_xy - world_xy
         phi0 = np.arctan2(to_base[:, 1], to_base[:, 0])
         corridor = radius + r_s + r_g if hand.is_disc else hand.strip_half_width(radius)

@@ -58,6 +58,10 @@ class HandModel:
         Largest distance the grasp may stop short of the object's axis.
     clearance : float
         The clearance the fingers were opened to leave each side of the object (recorded).
+    cone_deg : float
+        Half-angle of the cone of pull-out directions the arm reaches with this hand, around
+        the direction to the robot base (deg). The task layer plans in the wider of it and the
+        scene's cone: the real hand often parts two neighbours only at a slant.
     """
 
     kind: HandKind = "disc"
@@ -69,6 +73,7 @@ class HandModel:
     palm_half_width: float = 0.0
     stop_short: float = 0.0
     clearance: float = 0.0
+    cone_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.kind not in ("disc", "robot"):
@@ -86,10 +91,16 @@ class HandModel:
                   self.stop_short, self.clearance)
         if not all(np.isfinite(values)) or min(values) < 0.0:
             raise ValueError("hand model lengths must be finite and >= 0")
+        if not 0.0 <= self.cone_deg < 90.0:
+            raise ValueError(f"cone_deg must be in [0, 90), got {self.cone_deg}")
 
     @property
     def is_disc(self) -> bool:
         return self.kind == "disc"
+
+    def half_angle_deg(self, scene_deg: float) -> float:
+        """The cone (deg) the task layer plans in for a scene whose cone is ``scene_deg``."""
+        return scene_deg if self.is_disc else max(scene_deg, self.cone_deg)
 
     def _at(self, table: tuple[float, ...], radius: ArrayLike) -> NDArray[np.float64]:
         return np.interp(np.asarray(radius, dtype=float), self.radii, table)
