@@ -16,10 +16,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["FINGER_STATES", "RobotConfig", "RobotConfigError"]
+__all__ = ["FINGER_FIT_KINDS", "FINGER_STATES", "FingerFit", "RobotConfig", "RobotConfigError"]
 
 #: Named finger states, each a field ``finger_<state>`` of :class:`RobotConfig`.
 FINGER_STATES: tuple[str, ...] = ("open", "preshape", "closed")
+
+#: How a hand opens to fit an object (:class:`FingerFit`).
+FINGER_FIT_KINDS: tuple[str, ...] = ("proximal_angle", "width")
 
 _AXIS_TOLERANCE = 1e-6
 
@@ -51,6 +54,62 @@ def _readonly(values: tuple[float, ...]) -> NDArray[np.float64]:
     out = np.array(values, dtype=float)
     out.flags.writeable = False
     return out
+
+
+@dataclass(frozen=True)
+class FingerFit:
+    """How the hand opens to fit each object (:func:`tamp.robots.hand.fitted_opening`).
+
+    Attributes
+    ----------
+    kind : {"proximal_angle", "width"}
+        ``proximal_angle``: the joints in ``joints`` turn together between the preshape (the
+        widest allowed) and the closed state, the other finger joints stay as the preshape has
+        them. ``width``: a parallel gripper whose finger joints slide apart, the gripper width
+        at most ``max_width``.
+    clearance : float
+        Default clearance (m) between the object's surface and each finger's inner surface.
+    joints : tuple of str
+        ``proximal_angle``: the finger joints that turn.
+    max_width : float
+        ``width``: the widest opening (m) between the fingers.
+    """
+
+    kind: str
+    clearance: float
+    joints: tuple[str, ...] = ()
+    max_width: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in FINGER_FIT_KINDS:
+            raise RobotConfigError(f"finger_fit kind must be one of {FINGER_FIT_KINDS}, "
+                                   f"got {self.kind!r}")
+        object.__setattr__(self, "clearance", float(self.clearance))
+        object.__setattr__(self, "max_width", float(self.max_width))
+        if not (math.isfinite(self.clearance) and self.clearance >= 0.0):
+            raise RobotConfigError(f"finger_fit clearance must be >= 0, got {self.clearance}")
+        if self.kind == "proximal_angle":
+            object.__setattr__(self, "joints", _names(self.joints, "finger_fit joints"))
+            if not self.joints:
+                raise RobotConfigError("a proximal_angle finger_fit names its joints")
+        elif not (math.isfinite(self.max_width) and self.max_width > 0.0):
+            raise RobotConfigError(f"a width finger_fit needs max_width > 0, got "
+                                   f"{self.max_width}")
+
+    @classmethod
+    def from_dict(cls, data: Any) -> FingerFit:
+        """Read the ``finger_fit`` entry of a ``robot.json`` (``_`` keys are comments)."""
+        if not isinstance(data, dict):
+            raise RobotConfigError(f"finger_fit: expected an object, got {data!r}")
+        data = {k: v for k, v in data.items() if not k.startswith("_")}
+        mapping = {"kind": "kind", "clearance": "clearance", "joints": "joints",
+                   "max": "max_width"}
+        unknown = sorted(set(data) - set(mapping))
+        if unknown:
+            raise RobotConfigError(f"finger_fit: unknown keys {unknown}")
+        if "kind" not in data or "clearance" not in data:
+            raise RobotConfigError("finger_fit needs kind and clearance")
+        return cls(**{mapping[k]: v for k, v in data.items()})
 
 
 @dataclass(frozen=True)
@@ -93,6 +152,8 @@ class RobotConfig:
         to the hand axis. A side grasp of an upright cylinder makes it vertical.
     description : str
         Free text: where the model comes from.
+    finger_fit : FingerFit | None
+        How the hand opens to fit each object; None: it always travels at the preshape.
     """
 
     name: str
@@ -113,6 +174,7 @@ class RobotConfig:
     hand_axis_in_grasp_frame: tuple[float, float, float] = (0.0, 0.0, 1.0)
     cylinder_axis_in_grasp_frame: tuple[float, float, float] = (0.0, 1.0, 0.0)
     description: str = ""
+    finger_fit: FingerFit | None = None
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -146,6 +208,10 @@ class RobotConfig:
             object.__setattr__(self, field, values)
         object.__setattr__(self, "base_height_offset", float(self.base_height_offset))
         self._check_values()
+        fit = self.finger_fit
+        if fit is not None and not set(fit.joints) <= set(fingers):
+            raise RobotConfigError(f"{self.name}: finger_fit joints {fit.joints} are not all "
+                                   "finger joints")
 
     def _check_values(self) -> None:
         lower, upper = self.lower_limits_array, self.upper_limits_array
@@ -214,9 +280,10 @@ class RobotConfig:
             "hand_axis_in_grasp_frame": "hand_axis_in_grasp_frame",
             "cylinder_axis_in_grasp_frame": "cylinder_axis_in_grasp_frame",
             "description": "description",
+            "finger_fit": "finger_fit",
         }
         optional = {"base_height_offset", "hand_axis_in_grasp_frame",
-                    "cylinder_axis_in_grasp_frame", "description"}
+                    "cylinder_axis_in_grasp_frame", "description", "finger_fit"}
         unknown = sorted(set(data) - set(mapping))
         if unknown:
             raise RobotConfigError(f"{path}: unknown keys {unknown}")
@@ -228,6 +295,8 @@ class RobotConfig:
             raise RobotConfigError(f"{path}: URDF {urdf} does not exist")
         kwargs = {mapping[key]: value for key, value in data.items()}
         kwargs["urdf_path"] = urdf
+        if "finger_fit" in kwargs:
+            kwargs["finger_fit"] = FingerFit.from_dict(kwargs["finger_fit"])
         return cls(**kwargs)
 
     # -- numpy views ----------------------------------------------------------------------------

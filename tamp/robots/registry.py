@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tamp.robots.config import RobotConfig, RobotConfigError
+from tamp.robots.config import FingerFit, RobotConfig, RobotConfigError
 
 __all__ = [
     "DEFAULT_ROBOT",
@@ -95,6 +95,8 @@ _PANDA_HOME = (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4)
 _PANDA_MAX_ACCELERATION = 1.5
 _PANDA_FINGER_OPEN = 0.04
 _PANDA_FINGER_CLOSED = 0.0
+# the gripper opens at most 8 cm; fitted to the object's width plus 4 mm a side, as the JACO
+_PANDA_FINGER_FIT = FingerFit("width", clearance=0.004, max_width=2 * _PANDA_FINGER_OPEN)
 
 
 def _urdf_joint_limits(urdf: Path, names: tuple[str, ...]) -> dict[str, dict[str, float]]:
@@ -141,6 +143,7 @@ def _panda() -> RobotConfig:
         # along y, so a held cylinder lies along x
         hand_axis_in_grasp_frame=(0.0, 0.0, 1.0),
         cylinder_axis_in_grasp_frame=(1.0, 0.0, 0.0),
+        finger_fit=_PANDA_FINGER_FIT,
     )
 
 
