@@ -16,11 +16,12 @@ class SegmentKind(StrEnum):
     """What the interpreter does with a segment (string-valued: JSON and ``==`` still work)."""
 
     MOVE = "move"
-    """Follow the trajectory."""
+    """Follow the trajectory (after shaping the hand to ``fingers``, if given)."""
     CLOSE = "close"
     """Close the hand and attach the object at ``grasp_from_object``."""
     RELEASE = "release"
-    """Detach the object, open the hand to its preshape and stand the object at ``place_at``."""
+    """Detach the object, open the hand to ``fingers`` (default the robot's preshape) and stand
+    the object at ``place_at``."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,11 @@ class Segment:
     place_at : tuple[float, float, float] | None
         World x, y of the object's centre and z of the surface it stands on (m), for
         ``release``.
+    fingers : tuple[float, ...] | None
+        Finger joint positions (rad, or m for prismatic fingers). ``move``: the hand is shaped
+        to them before the motion starts (the pick's transit opens the hand to fit the object
+        it goes to); ``release``: the hand opens to them. None: the hand stays as it is
+        (``move``) or opens to the robot's named preshape (``release``).
     """
 
     kind: SegmentKind
@@ -51,3 +57,4 @@ class Segment:
     object_id: str | None = None
     grasp_from_object: np.ndarray | None = field(default=None, compare=False)
     place_at: tuple[float, float, float] | None = None
+    fingers: tuple[float, ...] | None = None

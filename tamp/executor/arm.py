@@ -25,6 +25,7 @@ from tamp.core.trajectory import Trajectory
 from tamp.motion.grasps import GraspOptions, cartesian_waypoints
 from tamp.motion.ompl_adapter import MotionOptions, MotionResult, plan_motion
 from tamp.motion.timing import APPROACH_SPEED, cartesian_trajectory, time_parameterize
+from tamp.robots.hand import fitted_opening
 from tamp.sim.collision import DEFAULT_MARGIN, CollisionChecker
 from tamp.sim.ik import IKOptions, IKResult, solve_ik, solve_ik_path
 from tamp.sim.world import World
@@ -61,6 +62,11 @@ class MotionSettings:
     ik : IKOptions
     approach_speed : float
         End-effector speed of the Cartesian lines (m/s).
+    fit_fingers : bool
+        Open the hand to fit each object (:func:`tamp.robots.hand.fitted_opening`) for its
+        transit, approach and release; False: the robot's named preshape, as before.
+    finger_clearance : float | None
+        Clearance (m) of the fitted opening; None: the robot config's (4 mm for the JACO).
     """
 
     motion: MotionOptions = field(default_factory=lambda: ARM_MOTION)
@@ -69,6 +75,8 @@ class MotionSettings:
     grasp: GraspOptions = field(default_factory=GraspOptions)
     ik: IKOptions = field(default_factory=IKOptions)
     approach_speed: float = APPROACH_SPEED
+    fit_fingers: bool = True
+    finger_clearance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -107,6 +115,17 @@ class Arm:
     @property
     def home(self) -> np.ndarray:
         return self.world.robot.home_array
+
+    def opening(self, radius: float) -> tuple[float, ...]:
+        """Finger positions of the approach to an object of ``radius`` (m).
+
+        The opening fitted to it (:func:`tamp.robots.hand.fitted_opening`) when the settings
+        and the robot's config allow, else the robot's named preshape.
+        """
+        robot = self.world.robot
+        if not self.settings.fit_fingers or robot.finger_fit is None:
+            return robot.finger_preshape
+        return fitted_opening(robot, radius, self.settings.finger_clearance).positions
 
     def timed(self, path: np.ndarray | tuple[np.ndarray, ...], speed_scale: float = 1.0
               ) -> Trajectory:

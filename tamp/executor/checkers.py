@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from tamp.scene import Scene
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.world import STAGING_TABLE, World
@@ -26,14 +29,23 @@ class Checkers:
     retreat are checked by ``pulling_lift`` and ``pulling``, which let the held object be near
     them; :func:`plan_pick` only pulls along directions that move away from every one of them,
     so the gap never shrinks.
+
+    ``preshape`` is the hand's opening for this object (the fitted opening,
+    :func:`tamp.robots.hand.fitted_opening`; default the robot's named preshape): the hand
+    travels to the pre-grasp, approaches and grasps with it (``free``, ``touching``), and
+    re-opens to it when it puts the object down. The checks with the object held use the
+    closed fingers.
     """
 
     def __init__(self, world: World, object_id: str, margin: float,
-                 near: tuple[str, ...] = ()) -> None:
-        preshape = world.robot.finger_positions("preshape")
+                 near: tuple[str, ...] = (), preshape: ArrayLike | None = None) -> None:
+        preshape = (world.robot.finger_positions("preshape") if preshape is None
+                    else np.asarray(preshape, dtype=float))
         closed = world.robot.finger_positions("closed")
         self.object_id = object_id
         self.near = near
+        #: The opening of the approach and of the release (finger joint positions).
+        self.preshape: tuple[float, ...] = tuple(float(v) for v in preshape)
         self.free = make_collision_fn(world, margin=margin, fingers=preshape)
         self.touching = make_collision_fn(world, margin=margin, fingers=preshape,
                                           ignore=(("hand", object_id),))

@@ -2,7 +2,8 @@
 
 A pick of object o along world direction phi is, from the current arm configuration:
 
-1. *transit* (OMPL, hand preshaped) to the pre-grasp;
+1. *transit* (OMPL) to the pre-grasp, the hand opened to fit o first (its fitted opening,
+   :func:`tamp.robots.hand.fitted_opening`; the named preshape without a ``finger_fit``);
 2. *approach*: a straight Cartesian line into the grasp (the hand may touch o, nothing else);
 3. close the fingers and attach o;
 4. *lift* o straight up by the grasp's lift, then *retreat* straight along phi out of the shelf;
@@ -33,9 +34,10 @@ from tamp.executor.actions import (
 )
 from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
 from tamp.executor.checkers import Checkers, near_neighbours
-from tamp.executor.hand import grasp_backoff
+from tamp.executor.hand import HandFootprint, grasp_backoff
 from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses
+from tamp.robots.hand import fingertip_points, footprint
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
 
@@ -106,8 +108,10 @@ class PickPlanner:
             self.close()
             assert self._scene is not None, "observe() a scene before planning"
             margin = self.arm.settings.margin
+            opening = self.arm.opening(self._scene.object(object_id).radius)
             self._checkers = Checkers(self.arm.world, object_id, margin,
-                                      near_neighbours(self._scene, object_id, margin))
+                                      near_neighbours(self._scene, object_id, margin),
+                                      preshape=opening)
         return self._checkers
 
     def plan(self, action: PickAction) -> ActionPlan | PlanFailure:
@@ -161,10 +165,16 @@ class PickPlanner:
         arm, scene = self.arm, self._scene
         settings = arm.settings
         poses, ik = None, None
-        min_backoff = min(grasp_backoff(scene, obj.id, phi), settings.grasp.max_backoff)
+        opening = checkers.preshape
+        fitted = opening != arm.world.robot.finger_preshape
+        min_backoff = min(grasp_backoff(scene, obj.id, phi,
+                                        self._footprint(opening) if fitted else None),
+                          settings.grasp.max_backoff)
+        # the back-wall rule reads the fingertips of the opening the hand comes in with
+        tips = fingertip_points(arm.world.robot, opening) if fitted else settings.grasp.fingertips
         for extra in BACK_CLEARANCE_STEPS:
             grasp = replace(settings.grasp, back_clearance=settings.grasp.back_clearance + extra,
-                            max_backoff=settings.grasp.max_backoff + extra)
+                            max_backoff=settings.grasp.max_backoff + extra, fingertips=tips)
             poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp,
                                 min_backoff=min_backoff)
             ik = solve_grasp_ik(arm.world, poses, obj.id, approach_checker=checkers.free,
@@ -179,6 +189,18 @@ class PickPlanner:
             if poses.backoff == min_backoff and extra > 0.0:
                 break  # not a back-wall case: more clearance changes nothing
         return poses, None
+
+    def _footprint(self, opening: tuple[float, ...]) -> HandFootprint:
+        """The planar footprint of the hand opened to ``opening``, for the grasp's stop-short.
+
+        Narrower fingers reach further beyond the object's axis than the preshaped ones, so
+        the stop-short that clears a neighbour behind the object is reckoned with them.
+        """
+        f = footprint(self.arm.world.robot, opening, self.arm.settings.margin)
+        return HandFootprint(half_width=max(f.half_width, f.palm_half_width), reach=f.reach,
+                             closed_half_width=f.closed_half_width,
+                             closed_reach=f.closed_reach,
+                             max_backoff=self.arm.settings.grasp.max_backoff)
 
     def _objects_in_the_way(self, poses: GraspPoses, object_id: str, q_start,
                             checkers: Checkers) -> tuple[str, ...]:
@@ -243,7 +265,10 @@ class PickPlanner:
             if not transit.success:
                 return planner_failure(Stage.TRANSIT, obj.id, f"transit to {obj.id}", transit)
         segments = (
-            Segment(SegmentKind.MOVE, "transit", arm.timed(transit.path)),
+            # the hand opens to fit the object before it leaves: transit, pre-grasp and
+            # approach were checked with that opening
+            Segment(SegmentKind.MOVE, "transit", arm.timed(transit.path),
+                    fingers=checkers.preshape),
             Segment(SegmentKind.MOVE, "approach", approach[0]),
             Segment(SegmentKind.CLOSE, "grasp", object_id=obj.id,
                     grasp_from_object=poses.grasp_from_object),

@@ -4,8 +4,8 @@ Both start where the pick's retreat left the arm, outside the shelf. A put-down 
 
 1. *transfer* (OMPL, holding the object) to above a staging slot, or to the retreat pose of an
    in-shelf spot and then *carry* it in straight (the pick's own retreat, run backwards);
-2. *lower* it straight onto the surface, *release* it, *withdraw* straight back along the hand
-   axis with the fingers preshaped;
+2. *lower* it straight onto the surface, *release* it (the hand opens to the object's fitted
+   opening, the one it came in with), *withdraw* straight back along the hand axis;
 3. *return* (OMPL) home.
 
 The object keeps its place in the hand, so it stands upright at the site. Both the staging
@@ -97,7 +97,8 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
             return planner_failure(Stage.TRANSFER, obj.id, f"transfer of {obj.id}", transfer)
         # After the release the object stands at the site: check the withdrawal against it.
         world.set_object_pose(obj.id, world.standing_pose(obj.id, site.x, site.y, floor_z))
-        preshape = world.robot.finger_positions("preshape")
+        # the hand re-opens to the object's own opening and withdraws with it
+        preshape = checkers.preshape
         with make_collision_fn(world, margin=settings.margin, fingers=preshape,
                                ignore=(("hand", obj.id),)) as after_touching, \
                 make_collision_fn(world, margin=settings.margin, fingers=preshape) as after:
@@ -113,7 +114,7 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
         *((Segment(SegmentKind.MOVE, "carry", carry[0]),) if carry is not None else ()),
         Segment(SegmentKind.MOVE, "lower", lower[0]),
         Segment(SegmentKind.RELEASE, "release", object_id=obj.id,
-                place_at=(site.x, site.y, floor_z)),
+                place_at=(site.x, site.y, floor_z), fingers=checkers.preshape),
         Segment(SegmentKind.MOVE, "withdraw", back[0]),
         Segment(SegmentKind.MOVE, "return", arm.timed(home.path)),
     )

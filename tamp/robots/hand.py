@@ -53,8 +53,8 @@ from tamp.robots.config import FingerFit, RobotConfig
 from tamp.task.hand import HandModel
 
 __all__ = ["COLLISION_MARGIN", "FingerOpening", "HandFootprintAt", "HandGeometry",
-           "fitted_opening", "footprint", "hand_geometry", "hand_model", "table_radii",
-           "widest_fit_radius"]
+           "fingertip_points", "fitted_opening", "footprint", "hand_geometry", "hand_model",
+           "table_radii", "widest_fit_radius"]
 
 _log = logging.getLogger(__name__)
 
@@ -632,6 +632,36 @@ def footprint(robot: RobotConfig, positions: ArrayLike,
                                                        robot.finger_closed, margin)
     palm_half_width, _ = geometry.extents(geometry.palm_links, positions, margin)
     return HandFootprintAt(half_width, reach, closed_half_width, closed_reach, palm_half_width)
+
+
+def fingertip_points(robot: RobotConfig, positions: ArrayLike
+                     ) -> tuple[tuple[float, float], ...]:
+    """The fingers' outermost points at ``positions``, for the side grasp's back-wall rule.
+
+    Returns
+    -------
+    tuple of (float, float)
+        ``(reach, side)`` pairs (m): reach beyond the grasp frame along the hand axis and
+        distance to the side of it along the closing direction, of the finger shapes' corners
+        (no margin), keeping only those no other corner exceeds in both
+        (:attr:`tamp.motion.grasps.GraspOptions.fingertips`).
+    """
+    geometry = hand_geometry(robot)
+    points = []
+    for shape, grasp_from_shape in geometry.shapes(geometry.finger_links, positions):
+        if shape.kind == "box":
+            signs = np.array([(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+            local = signs * shape.size
+        elif shape.kind == "mesh":
+            local = shape.vertices
+        else:
+            raise ValueError(f"fingertip points of a {shape.kind} are not supported")
+        corners = (grasp_from_shape[:3, :3] @ local.T).T + grasp_from_shape[:3, 3]
+        points += [(float(c @ geometry.hand_axis), abs(float(c @ geometry.closing)))
+                   for c in corners]
+    frontier = [p for p in points
+                if not any(q[0] >= p[0] and q[1] >= p[1] and q != p for q in points)]
+    return tuple(sorted(set(frontier), reverse=True))
 
 
 def table_radii(lo: float, hi: float, step: float) -> tuple[float, ...]:

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S, Trajectory
 from tamp.sim.world import World
@@ -137,17 +138,47 @@ class Controller:
             self.time_s += seconds
             self._frame()
 
-    def fingers(self, state: str) -> None:
-        """Open, preshape or close the hand; takes :data:`GRIPPER_CLOSE_S` or ``_OPEN_S``."""
-        target = self.world.robot.finger_positions(state)
-        seconds = GRIPPER_CLOSE_S if state == "closed" else GRIPPER_OPEN_S
+    def fingers(self, state: str | ArrayLike, seconds: float | None = None) -> None:
+        """Open, preshape or close the hand, or move the fingers to given positions.
+
+        Parameters
+        ----------
+        state : str or array_like
+            A named state (``open``, ``preshape``, ``closed``) or one position per finger
+            joint (rad, or m for prismatic fingers), e.g. an opening fitted to an object.
+        seconds : float, optional
+            How long it takes; default :data:`GRIPPER_CLOSE_S` to close, else
+            :data:`GRIPPER_OPEN_S`. Zero: nothing moves and no time passes.
+        """
+        target = (self.world.robot.finger_positions(state) if isinstance(state, str)
+                  else np.asarray(state, dtype=float))
+        if seconds is None:
+            seconds = GRIPPER_CLOSE_S if isinstance(state, str) and state == "closed" \
+                else GRIPPER_OPEN_S
+        if seconds <= 0.0:
+            return
         if self.options.physics:
-            self._finger_target = np.asarray(target, dtype=float)
+            self._finger_target = np.array(target, dtype=float)
             self.hold(seconds)
         else:
-            self.world.set_fingers(state)
+            self.world.set_fingers(target)
             self.time_s += seconds
             self._frame()
+
+    def reshape_seconds(self, target: ArrayLike) -> float:
+        """Time (s) to move the fingers from where they are commanded to ``target``.
+
+        The full stroke between the robot's open and closed states takes
+        :data:`GRIPPER_OPEN_S`; a partial change (fitting the opening to the next object) takes
+        its share of it, by the finger joint that moves furthest. Zero when nothing changes.
+        """
+        robot = self.world.robot
+        stroke = np.abs(robot.finger_positions("closed") - robot.finger_positions("open"))
+        current = (self._finger_target if self.options.physics else self.world.finger_q())
+        change = np.abs(np.asarray(target, dtype=float) - current)
+        share = float(np.max(np.divide(change, stroke, out=np.zeros_like(change),
+                                       where=stroke > 0.0)))
+        return 0.0 if share < 1e-6 else GRIPPER_OPEN_S * min(share, 1.0)
 
     def hold_contacts(self, object_id: str, enabled: bool) -> None:
         """Switch physical contact between the robot and an object off while it is held.

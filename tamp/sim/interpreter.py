@@ -38,6 +38,8 @@ class SegmentInterpreter:
         c, w = self.controller, self.world
         if segment.kind == SegmentKind.MOVE:
             assert segment.trajectory is not None
+            if segment.fingers is not None:
+                c.fingers(segment.fingers, seconds=c.reshape_seconds(segment.fingers))
             c.follow(segment.trajectory)
             if segment.label == "withdraw" and self._released is not None:
                 c.hold_contacts(self._released, True)  # the hand is clear of it again
@@ -52,7 +54,7 @@ class SegmentInterpreter:
         elif segment.kind == SegmentKind.RELEASE:
             assert segment.object_id is not None and segment.place_at is not None
             w.detach(segment.object_id)
-            c.fingers("preshape")
+            c.fingers("preshape" if segment.fingers is None else segment.fingers)
             c.place_kinematically(segment.object_id, *segment.place_at)
             c.settle()
             self._released = segment.object_id
