@@ -679,9 +679,9 @@ def hand_model(robot: RobotConfig, clearance: float | None = None,
     layer interpolates linearly between rows, and the footprint is not linear in the radius
     (the widest point of the fingers moves as they turn), so the rows of each interval are
     raised by the most the interpolation falls short of the footprint inside it (sampled at
-    fifths of each step; 0.1 mm at most on the JACO's 2.5 mm table, with a row where the
-    fitted opening reaches the preshape): between rows the model is never
-    narrower or shorter than the hand.
+    eighths of each step; 0.1 mm at most on the JACO's 2.5 mm table, with a row where the
+    fitted opening reaches the preshape; what remains between samples was below 0.01 mm):
+    between rows the model is not narrower or shorter than the hand.
 
     Parameters
     ----------
@@ -730,6 +730,9 @@ def widest_fit_radius(robot: RobotConfig, clearance: float | None = None) -> flo
     return probe + geometry.slide_clearance(probe, widest) - c
 
 
+#: Radii sampled inside each interval of the table to raise its rows (see hand_model).
+_INTERIOR_SAMPLES = 7
+
 _ROW_FIELDS = ("half_width", "reach", "closed_half_width", "closed_reach", "palm_half_width")
 
 
@@ -743,7 +746,7 @@ def _hand_model(robot: RobotConfig, clearance: float, radii: tuple[float, ...],
     table = np.array([row(r) for r in radii])
     raise_by = np.zeros_like(table)
     for k in range(len(radii) - 1):
-        for t in (0.2, 0.4, 0.6, 0.8):
+        for t in np.arange(1, _INTERIOR_SAMPLES + 1) / (_INTERIOR_SAMPLES + 1):
             inside = row((1.0 - t) * radii[k] + t * radii[k + 1])
             short = np.maximum(inside - ((1.0 - t) * table[k] + t * table[k + 1]), 0.0)
             raise_by[k] = np.maximum(raise_by[k], short)
