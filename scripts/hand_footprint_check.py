@@ -22,8 +22,9 @@ along rays through the footprint's boundary (sideways at a random depth, and fro
 random sideways offset), how far the neighbour can move inwards from the boundary before the
 3D checks find a hit (bisection to 0.25 mm).
 
-Run: ``python scripts/hand_footprint_check.py`` (4 radii, 200 placements and 20 rays each;
-about a minute on one core).
+Run: ``python scripts/hand_footprint_check.py`` (4 radii x 2 directions, 400 placements with
+and without the stop-short and 40 rays each: about 10 s). Lengths in the table include the
+3 mm margin; "half-width" is the strip's (the fingers', or the palm's where wider).
 """
 
 from __future__ import annotations
@@ -203,15 +204,16 @@ def main() -> None:
                                                                    0.0375])
     parser.add_argument("--directions", type=float, nargs="+", default=[-90.0, -65.0],
                         help="pull-out directions (deg)")
-    parser.add_argument("--placements", type=int, default=200)
-    parser.add_argument("--rays", type=int, default=20)
+    parser.add_argument("--placements", type=int, default=400)
+    parser.add_argument("--rays", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     robot = get_robot()
     model = hand_model(robot)
     rng = np.random.default_rng(args.seed)
     print(f"clearance {model.clearance * 1e3:.1f} mm, stop-short up to "
-          f"{model.stop_short * 1e3:.0f} mm, margin {DEFAULT_MARGIN * 1e3:.0f} mm; "
+          f"{model.stop_short * 1e3:.0f} mm, margin {DEFAULT_MARGIN * 1e3:.0f} mm, palm "
+          f"half-width {model.palm_half_width * 1e3:.1f} mm; "
           f"neighbours r = {', '.join(f'{r * 1e3:.1f}' for r in NEIGHBOUR_RADII)} mm")
     print("| r (mm) | angle (rad) | clearance (mm) | half-width (mm) | reach (mm) | closed "
           "half-width / reach (mm) | dir (deg) | placements: both hit / both clear / "

@@ -34,12 +34,13 @@ from tamp.executor.actions import (
 )
 from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
 from tamp.executor.checkers import Checkers, near_neighbours
-from tamp.executor.hand import HandFootprint, grasp_backoff
+from tamp.executor.hand import PRESHAPED
 from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses
 from tamp.robots.hand import fingertip_points, footprint
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
+from tamp.task.hand import HandModel, grasp_backoff
 
 __all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner"]
 
@@ -84,10 +85,14 @@ class PickPlanner:
         Motion queries on the planning world.
     faults : Faults, optional
         Failures to inject.
+    hand : HandModel
+        The hand's footprint, for how far a grasp must stop short of the object's axis.
     """
 
-    def __init__(self, arm: Arm, faults: Faults | None = None) -> None:
+    def __init__(self, arm: Arm, faults: Faults | None = None,
+                 hand: HandModel = PRESHAPED) -> None:
         self.arm = arm
+        self.hand = hand
         self.faults = faults if faults is not None else Faults()
         self._scene: Scene | None = None
         self._checkers: Checkers | None = None
@@ -157,7 +162,7 @@ class PickPlanner:
         """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
 
         The grasp stops short of the object's axis as far as the fingertips need to pass in
-        front of the neighbours behind it (:func:`~tamp.executor.hand.grasp_backoff`). It is
+        front of the neighbours behind it (:func:`~tamp.task.hand.grasp_backoff`). It is
         solved with the hand preshaped; closing moves the fingertips, which near the back wall
         can then touch it. Then the grasp is taken a little further from the wall (more
         backoff), up to :data:`BACK_CLEARANCE_STEPS`.
@@ -168,7 +173,8 @@ class PickPlanner:
         opening = checkers.preshape
         fitted = opening != arm.world.robot.finger_preshape
         min_backoff = min(grasp_backoff(scene, obj.id, phi,
-                                        self._footprint(opening) if fitted else None),
+                                        self._hand_at(opening, obj.radius) if fitted
+                                        else self.hand),
                           settings.grasp.max_backoff)
         # the back-wall rule reads the fingertips of the opening the hand comes in with
         tips = fingertip_points(arm.world.robot, opening) if fitted else settings.grasp.fingertips
@@ -190,17 +196,18 @@ class PickPlanner:
                 break  # not a back-wall case: more clearance changes nothing
         return poses, None
 
-    def _footprint(self, opening: tuple[float, ...]) -> HandFootprint:
-        """The planar footprint of the hand opened to ``opening``, for the grasp's stop-short.
+    def _hand_at(self, opening: tuple[float, ...], radius: float) -> HandModel:
+        """The footprint of the hand opened to ``opening``, for the grasp's stop-short.
 
         Narrower fingers reach further beyond the object's axis than the preshaped ones, so
-        the stop-short that clears a neighbour behind the object is reckoned with them.
+        the stop-short that clears a neighbour behind the object is reckoned with the fingers
+        the hand really comes in with (measured on the URDF, margin included).
         """
         f = footprint(self.arm.world.robot, opening, self.arm.settings.margin)
-        return HandFootprint(half_width=max(f.half_width, f.palm_half_width), reach=f.reach,
-                             closed_half_width=f.closed_half_width,
-                             closed_reach=f.closed_reach,
-                             max_backoff=self.arm.settings.grasp.max_backoff)
+        return HandModel("robot", radii=(radius,), half_width=(f.half_width,),
+                         reach=(f.reach,), closed_half_width=(f.closed_half_width,),
+                         closed_reach=(f.closed_reach,), palm_half_width=f.palm_half_width,
+                         stop_short=self.hand.stop_short)
 
     def _objects_in_the_way(self, poses: GraspPoses, object_id: str, q_start,
                             checkers: Checkers) -> tuple[str, ...]:
