@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from tamp.executor.arm import MotionSettings
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.placement import shelf_spots
 from tamp.executor.policy import PolicyOptions
@@ -84,7 +85,10 @@ def test_with_no_staging_slot_the_obstacle_goes_into_the_shelf_and_the_target_co
 
 def test_when_neither_staging_nor_shelf_takes_the_obstacle_the_episode_says_placement() -> None:
     scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
-    options = EpisodeOptions(physics=False, staging_slots=0, policy=PolicyOptions(shelf_spots=0))
+    # shelf_spots=0 still offers the best shelf spot (shelf_spots' limit is checked after the
+    # first), whose withdrawal only the preshaped hand cannot make: keep that hand here
+    options = EpisodeOptions(physics=False, staging_slots=0, policy=PolicyOptions(shelf_spots=0),
+                             motion=MotionSettings(fit_fingers=False))
     result = run_episode(scene, options)
     assert not result.success
     assert result.failure_reason.startswith("placement_failed: no staging slot or free spot")

@@ -364,7 +364,7 @@ class HandGeometry:
         side = max(max(s.extent(g, self.closing, grow), s.extent(g, -self.closing, grow))
                    for s, g in placed)
         reach = max(s.extent(g, self.hand_axis, grow) for s, g in placed)
-        return side, reach
+        return float(side), float(reach)
 
     def slide_clearance(self, radius: float, positions: ArrayLike) -> float:
         """Least clearance (m) between the fingers and a cylinder slid into the grasp frame.
