@@ -10,9 +10,10 @@ at random places around ``t``, given in the grasp frame (``a`` along the hand ax
 beyond t's axis; ``b`` sideways), and two verdicts are compared:
 
 - the footprint's: the neighbour is hit when its centre lies in either rectangle (preshaped
-  strip with the palm, closed fingers) grown by its radius with rounded corners, exactly as
-  ``tamp/executor/hand.py`` reads it; with the stop-short allowed, only when no stop-short of
-  at most ``stop_short`` clears it (the grasp then stops short by the least that does);
+  strip with the palm, closed fingers) grown by its radius with rounded corners, by the
+  executor's own computation (``tamp.task.hand.needed_backoff``); with the stop-short allowed,
+  only when no stop-short of at most ``stop_short`` clears it (the grasp then stops short by
+  the least that does);
 - the 3D checks' (``make_collision_fn``, 3 mm margin): any contact with the neighbour at any
   approach waypoint (fitted fingers), at the grasp and along the retreat (fingers closed), with
   the hand stopped short as the footprint chose.
@@ -43,6 +44,7 @@ from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn
 from tamp.sim.ik import solve_ik, solve_ik_path
 from tamp.sim.world import World
+from tamp.task.hand import needed_backoff
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_XY = (0.30, 0.22)
@@ -50,20 +52,16 @@ NEIGHBOUR_RADII = (0.030, 0.0375)
 _PARKED = ((0.05, 0.44), (0.55, 0.44))  # back corners, far from the hand and the arm
 
 
-def footprint_needs(model, radius: float, a: float, b: float, r_n: float) -> float:
-    """Stop-short (m) the footprint needs to clear a neighbour; ``-inf`` for none.
-
-    The formula of ``tamp/executor/hand.py`` (``_past``): per rectangle ``a < reach,
-    |b| < half_width``, a disc of radius ``r_n`` beside it (``|b| - half_width >= r_n``) needs
-    nothing, otherwise ``reach + sqrt(r_n^2 - s^2) - a`` with ``s = max(|b| - half_width, 0)``.
-    """
-    need = -math.inf
-    for reach, half_width in model.rectangles(radius):
-        side = abs(b) - float(half_width)
-        if side < r_n:
-            depth = math.sqrt(max(r_n ** 2 - max(side, 0.0) ** 2, 0.0))
-            need = max(need, float(reach) + depth - a)
-    return need
+def footprint_needs(model, scene: Scene, radius: float, a: float, b: float, r_n: float,
+                    phi: float) -> float:
+    """Stop-short (m) the footprint needs to clear a neighbour at grasp-frame (a, b); ``-inf``
+    for none: the executor's own computation (:func:`tamp.task.hand.needed_backoff`) on the
+    target and that neighbour alone."""
+    x = TARGET_XY[0] - a * math.cos(phi) + b * math.sin(phi)
+    y = TARGET_XY[1] - a * math.sin(phi) - b * math.cos(phi)
+    pair = replace(scene, objects=(SceneObject("t", *TARGET_XY, radius, 0.12),
+                                   SceneObject("n", x, y, r_n, 0.12)))
+    return float(needed_backoff(pair, "t", [phi], model)[0, 0])
 
 
 @dataclass
@@ -76,6 +74,7 @@ class Rig:
     approach: np.ndarray  # (K, 6) approach waypoints, pre-grasp to grasp
     retreat: np.ndarray  # (M, 6) grasp and the first retreat waypoints
     phi: float
+    scene: Scene
 
     def hits(self, neighbour: str, a: float, b: float) -> bool:
         """Whether the 3D checks find the neighbour at grasp-frame (a, b) hit."""
@@ -128,7 +127,7 @@ def make_rig(radius: float, phi: float, seed: int = 0) -> Rig:
         world, cartesian_waypoints(poses.grasp, out, step=0.01), approach[-1], closed)
     if approach is None or retreat is None:
         raise RuntimeError("no IK along the approach or the retreat")
-    return Rig(world, fitted, closed, approach, retreat, phi)
+    return Rig(world, fitted, closed, approach, retreat, phi, scene)
 
 
 def compare(rig: Rig, model, radius: float, placements: int, stop_short: bool,
@@ -143,7 +142,7 @@ def compare(rig: Rig, model, radius: float, placements: int, stop_short: bool,
             a, b = rng.uniform(-0.12, 0.13), rng.uniform(-0.14, 0.14)
             if math.hypot(a, b) >= radius + r_n + 1e-4:
                 break
-        need = footprint_needs(model, radius, a, b, r_n)
+        need = footprint_needs(model, rig.scene, radius, a, b, r_n, rig.phi)
         clear = need <= limit
         # the grasp stops short by what the footprint needs: the neighbour is that much
         # further beyond the hand's grasp frame
