@@ -161,6 +161,15 @@ def test_the_panda_opens_fully_for_an_object_too_wide_and_records_the_clearance_
         hand_geometry(PANDA).slide_clearance(0.0375, (0.04, 0.04)))
 
 
+def test_the_pandas_fingers_spread_as_far_as_they_slide_and_its_palm_is_the_wider() -> None:
+    narrow, wide = footprint(PANDA, (0.02, 0.02)), footprint(PANDA, (0.04, 0.04))
+    assert wide.half_width - narrow.half_width == pytest.approx(0.02, abs=1e-9)
+    assert wide.reach == pytest.approx(narrow.reach)  # they slide sideways only
+    model = hand_model(PANDA)
+    assert model.strip_half_width(0.03) == pytest.approx(wide.palm_half_width)
+    assert wide.palm_half_width > wide.half_width
+
+
 def test_a_robot_config_without_a_fit_or_with_a_bad_one_is_refused() -> None:
     with pytest.raises(ValueError, match="finger_fit"):
         fitted_opening(replace(JACO, finger_fit=None), 0.03)
