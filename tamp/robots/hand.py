@@ -371,7 +371,9 @@ class HandGeometry:
 
         The cylinder of ``radius`` has its axis along :attr:`cylinder_axis`; it slides along
         the hand axis from beyond the fingertips into the grasp frame (the approach, and any
-        stop-short grasp on the way). Negative: the fingers cut into it.
+        stop-short grasp on the way). Negative: the fingers cut into it. The cylinder is taken
+        as long enough to span the fingers along its axis (the JACO's span 7 cm; the scene
+        objects are 12 cm tall, grasped at mid-height).
         """
         positions = np.asarray(positions, dtype=float)
         placed = self.shapes(self.finger_links, positions)
