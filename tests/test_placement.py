@@ -88,3 +88,10 @@ def test_when_neither_staging_nor_shelf_takes_the_obstacle_the_episode_says_plac
     result = run_episode(scene, options)
     assert not result.success
     assert result.failure_reason.startswith("placement_failed: no staging slot or free spot")
+
+
+def test_a_limit_of_no_spots_offers_none() -> None:
+    scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
+    obstacle = next(o.id for o in scene.objects if o.id != scene.target)
+    assert shelf_spots(scene, obstacle, get_method("vfh"), limit=0) == ()
+    assert len(shelf_spots(scene, obstacle, get_method("vfh"), limit=1)) <= 1

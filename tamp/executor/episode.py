@@ -22,6 +22,7 @@ synchronised from each observation. An episode that cannot succeed ends with
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -38,7 +39,7 @@ from tamp.executor.actions import (
     PlanFailure,
 )
 from tamp.executor.arm import Arm, MotionSettings
-from tamp.executor.hand import EPISODE_HAND, HAND_KINDS
+from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
 from tamp.executor.result import Disturbance, EpisodeResult, Step
@@ -90,7 +91,11 @@ class EpisodeOptions:
         ``(ik, planner)`` failures to inject (see :class:`~tamp.executor.pick.Faults`).
     plan_hand : {"disc", "robot"}
         The hand the task layer plans for: the paper's disc, or the robot hand's footprint
-        (``policy.hand``, the one the executor checks with).
+        (the one the executor checks with, :attr:`hand`).
+    hand : HandModel | None
+        The robot hand's footprint the executor checks with (and ``policy.hand`` is replaced
+        by); ``None``: the scene robot's, its fingers fitted to each object unless
+        ``motion.fit_fingers`` is off (:func:`tamp.executor.hand.robot_hand`).
     hand_radius : float | None
         Gripper radius r_g (m) of the scene handed to the task layer; ``None`` keeps the scene
         file's. The preshaped 3-finger hand spreads 74 mm to either side of the object's axis,
@@ -109,16 +114,18 @@ class EpisodeOptions:
     disturbance_deg: float = 10.0
     faults: tuple[int, int] = (0, 0)
     plan_hand: str = EPISODE_HAND
+    hand: HandModel | None = None
     hand_radius: float | None = None
 
     def __post_init__(self) -> None:
         if self.plan_hand not in HAND_KINDS:
             raise ValueError(f"unknown hand {self.plan_hand!r} (known: {', '.join(HAND_KINDS)})")
 
-    @property
-    def task_hand(self) -> HandModel:
-        """The hand model the task layer plans for."""
-        return DISC if self.plan_hand == "disc" else self.policy.hand
+    def robot_hand(self, model: str) -> HandModel:
+        """The robot hand's footprint for robot ``model``."""
+        if self.hand is not None:
+            return self.hand
+        return robot_hand(model, fitted=self.motion.fit_fingers)
 
     @property
     def mode(self) -> str:
@@ -140,12 +147,18 @@ class _Episode:
         self.method = get_method(options.method)
         self.on_step = on_step
         self.on_planning = on_planning
-        world.set_fingers("preshape")  # the hand travels preshaped; the motors hold it so
+        # the hand leaves home preshaped; each pick's transit opens it to fit its object
+        world.set_fingers("preshape")
         self.controller = Controller(world, ControlOptions(physics=options.physics), on_frame)
         self.interpreter = SegmentInterpreter(world, self.controller)
+        hand = options.robot_hand(self.scene0.robot.model)
+        self.policy_options = replace(options.policy, hand=hand)
+        self.task_hand = DISC if options.plan_hand == "disc" else hand
+        # the policy plans a neighbour chain and in-shelf spots for the same hand
+        self.plan_for = functools.partial(self.method, hand=self.task_hand)
         self.picker = PickPlanner(Arm(planning, options.motion,
                                       np.random.default_rng(options.seed)),
-                                  Faults(*options.faults), options.policy.hand)
+                                  Faults(*options.faults), hand)
         self.pending: list[Event] = list(scenario.events)
         self.applied: list[str] = []
         self.reference = {i: world.object_pose(i) for i in world.object_ids}
@@ -201,7 +214,7 @@ class _Episode:
                 scene = self.observe()
             except SceneError as exc:
                 return EpisodeFailure(FailureKind.TARGET_LOST, target, str(exc))
-            hand = self.options.task_hand
+            hand = self.task_hand
             layout = Layout.from_scene(scene, hand)
             plan = self.method(scene, layout=layout, hand=hand)
             if not self.initial_plan and plan.relocations:
@@ -211,7 +224,7 @@ class _Episode:
                 return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
             policy = RoundPolicy(scene, layout, plan,
                                  History(tuple(self.relocated), tuple(self.free_slots)),
-                                 self.method, self.options.policy)
+                                 self.plan_for, self.policy_options)
             found = self._plan_round(scene, policy)
             plan_time_s = time.perf_counter() - t0
             self.planning_s += plan_time_s

@@ -15,6 +15,9 @@ executor's checks are the same computation.
 
 from __future__ import annotations
 
+import functools
+from dataclasses import replace
+
 from tamp.motion.grasps import GraspOptions
 from tamp.task.hand import DISC, HandModel
 
@@ -35,17 +38,31 @@ PRESHAPED = HandModel("robot", radii=(0.0375,), half_width=(0.077,), reach=(0.03
                       stop_short=GraspOptions().max_backoff, cone_deg=SEARCH_CONE_DEG)
 
 
-def robot_hand(model: str) -> HandModel:
-    """The footprint of robot ``model``'s hand (its registry name).
+def robot_hand(model: str, fitted: bool = True) -> HandModel:
+    """The footprint of robot ``model``'s hand (its registry name), for planning and checks.
+
+    ``fitted``: the fingers opened to fit each object (:func:`tamp.robots.hand.hand_model`,
+    computed from the URDF once per process); otherwise the JACO's fixed preshape
+    (:data:`PRESHAPED`). Either way the arm searches :data:`SEARCH_CONE_DEG`.
 
     Raises
     ------
     ValueError
-        No footprint is known for that robot.
+        An unknown robot, or the fixed preshape asked of another robot than the JACO.
     """
-    if model == "jaco6":
+    if not fitted:
+        if model != "jaco6":
+            raise ValueError(f"the fixed preshape is the JACO's, not {model!r}'s")
         return PRESHAPED
-    raise ValueError(f"no hand footprint is known for robot {model!r} (known: jaco6)")
+    return _fitted(model)
+
+
+@functools.lru_cache(maxsize=8)
+def _fitted(model: str) -> HandModel:
+    from tamp.robots import get_robot
+    from tamp.robots.hand import hand_model
+
+    return replace(hand_model(get_robot(model)), cone_deg=SEARCH_CONE_DEG)
 
 
 def hand_for(kind: str, model: str) -> HandModel:

@@ -152,6 +152,8 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
     tuple of ShelfSpot
         Empty when no spot inside the shelf satisfies the three rules.
     """
+    if limit <= 0:
+        return ()
     obj = scene.object(object_id)
     rest = scene.without([object_id])
     baseline = method(rest)
