@@ -25,18 +25,17 @@ import math
 import sys
 import time
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
 from tamp.motion.grasps import grasp_poses
+from tamp.paths import DEFAULT_SCENE
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.ik import IKOptions, solve_grasp_ik, solve_ik
 from tamp.sim.world import DEFAULT_MOUNT, RobotMount, StagingArea, World
 from tamp.task.geometry import Layout, free_intervals, in_intervals
 
-DEFAULT_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "default.json"
 RADIUS = 0.0375
 HEIGHT = 0.12
 #: the default object area: x in [0.05, 0.55], y in [0, 0.5] (m)

@@ -2,10 +2,9 @@
 
 Two kinds of entry:
 
-- a folder ``robots/<name>/`` holding a ``robot.json`` (``jaco6``): the folder sits beside the
-  ``tamp`` package in the checkout, so this works from a clone or an editable install; set
-  ``TAMP_ROBOTS_DIR`` to use another folder (e.g. with a non-editable install, which does not
-  ship ``robots/``);
+- a folder ``<name>/`` holding a ``robot.json`` (``jaco6``) in :func:`tamp.paths.robots_dir`:
+  the robot descriptions bundled with the package (``robots/`` in the repository), however the
+  package is installed; set ``TAMP_ROBOTS_DIR`` to use another folder;
 - ``panda``: pybullet_data's ``franka_panda/panda.urdf``, whose joint names and limits are read
   from the URDF itself, so nothing is duplicated.
 
@@ -16,13 +15,13 @@ when the Panda is asked for.
 from __future__ import annotations
 
 import logging
-import os
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from tamp.paths import ROBOTS_DIR_ENV, robots_dir
 from tamp.robots.config import RobotConfig, RobotConfigError
 
 __all__ = [
@@ -38,8 +37,6 @@ _log = logging.getLogger(__name__)
 
 #: The robot used when none is named.
 DEFAULT_ROBOT = "jaco6"
-#: Environment variable that overrides the folder of ``robot.json`` robots.
-ROBOTS_DIR_ENV = "TAMP_ROBOTS_DIR"
 _CONFIG_FILE = "robot.json"
 
 
@@ -60,26 +57,11 @@ class UnknownRobotError(KeyError, ValueError):
         return str(self.args[0])
 
 
-def robots_dir() -> Path:
-    """The folder of ``robot.json`` robots.
-
-    Returns
-    -------
-    Path
-        ``$TAMP_ROBOTS_DIR`` if set, else ``robots/`` beside the ``tamp`` package (the checkout
-        root of a clone or an editable install). It may not exist (non-editable install).
-    """
-    override = os.environ.get(ROBOTS_DIR_ENV)
-    if override:
-        return Path(override).expanduser().resolve()
-    return Path(__file__).resolve().parents[2] / "robots"
-
-
 def _folder_robots() -> dict[str, Path]:
     folder = robots_dir()
     if not folder.is_dir():
-        _log.warning("robot folder %s does not exist: use an editable install or a clone, or "
-                     "set %s", folder, ROBOTS_DIR_ENV)
+        _log.warning("robot folder %s does not exist (check %s); only the built-in robots are "
+                     "available", folder, ROBOTS_DIR_ENV)
         return {}
     return {entry.name: entry / _CONFIG_FILE
             for entry in sorted(folder.iterdir()) if (entry / _CONFIG_FILE).is_file()}
