@@ -23,6 +23,7 @@ from click.testing import CliRunner
 from distributed import LocalCluster
 
 from tamp.bench.cluster import (
+    MISSING_DASK,
     ClusterError,
     DaskBackend,
     run_on_worker,
@@ -181,6 +182,17 @@ def test_a_malformed_address_is_a_one_line_error(tmp_path: Path, address: str,
     assert result.exit_code == 2
     assert result.stderr.startswith("tamp: ") and result.stderr.count("\n") == 1
     assert message in result.stderr
+    assert not (tmp_path / "episodes.jsonl").exists()
+
+
+def test_without_the_cluster_extra_cluster_says_what_to_install(tmp_path: Path,
+                                                                 monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed now fails
+    result = bench("--cluster", "tcp://127.0.0.1:8786", "--n", "4", "--seeds", "1", "--out",
+                   str(tmp_path))
+    assert result.exit_code == 2
+    assert result.stderr == f"tamp: {MISSING_DASK}\n"
+    assert "pip install 'vfh-tamp[cluster]'" in MISSING_DASK
     assert not (tmp_path / "episodes.jsonl").exists()
 
 

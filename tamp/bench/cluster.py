@@ -3,7 +3,9 @@
 :class:`DaskBackend` is a :class:`~tamp.bench.runner.Backend`: it only submits the jobs and
 yields ``(job, record or exception)`` as they finish, so skipping, appending, the progress bar
 and failed records are exactly those of a local batch. ``distributed`` is imported only when a
-backend connects, so ``tamp`` without ``--cluster`` never pays for it.
+backend connects, so ``tamp`` without ``--cluster`` never pays for it; Dask is the ``cluster``
+extra (``pip install 'vfh-tamp[cluster]'``), and without it ``--cluster`` is a one-line
+:class:`ClusterError` saying so.
 
 How a job runs on a worker (:func:`run_on_worker`):
 
@@ -65,8 +67,15 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
+#: What ``--cluster`` says when Dask is not installed (it is the ``cluster`` extra).
+MISSING_DASK = ("--cluster needs Dask, which is not installed: pip install 'vfh-tamp[cluster]'")
+
+
 def _import_distributed(verbose: bool) -> Any:
-    import distributed  # configures its own loggers on import, so mute them afterwards
+    try:
+        import distributed  # configures its own loggers on import, so mute them afterwards
+    except ImportError:
+        raise ClusterError(MISSING_DASK) from None
 
     if not verbose:
         for name in _DASK_LOGGERS:
