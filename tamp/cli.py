@@ -143,14 +143,14 @@ def show(scene_path: Path, method: str, output: Path) -> None:
 
 
 def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
-                     time_limit: float) -> Any:
+                     time_limit: float | None, budget: str) -> Any:
     from dataclasses import replace
 
     from tamp.executor.episode import EpisodeOptions
     from tamp.executor.motions import ARM_MOTION, MotionSettings
 
-    motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner,
-                     time_limit_s=time_limit)
+    motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner, budget=budget,
+                     time_limit_s=time_limit or ARM_MOTION.time_limit_s)
     return EpisodeOptions(method=method, seed=seed, physics=not kinematic,
                           motion=MotionSettings(motion=motion))
 
@@ -178,6 +178,14 @@ def _episode_summary(result: Any) -> str:
 
 _PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); default: the "
                  "motion layer's, rrt (fastest on scripts/bench_motion.py).")
+_BUDGET_HELP = ("What stops an OMPL search: count = a fixed number of collision checks (the same "
+                "seed gives the same episode on any machine, at any load); wall = wall-clock "
+                "seconds (--time-limit).")
+
+
+def _budget_option(fn: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option("--budget", type=click.Choice(["count", "wall"]), default="count",
+                        show_default=True, help=_BUDGET_HELP)(fn)
 
 
 @main.command()
@@ -187,8 +195,10 @@ _PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); def
 @click.option("--planner", default=None, help=_PLANNER_HELP)
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True)
 @click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics.")
-@click.option("--time-limit", type=click.FloatRange(min=0.01), default=2.0, show_default=True,
-              help="OMPL budget per query (s); a failed query is retried with 4x.")
+@_budget_option
+@click.option("--time-limit", type=click.FloatRange(min=0.01),
+              help="With --budget wall: OMPL budget per query (s, default 2); a failed query is "
+                   "retried with 4x.")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
 @click.option("--record", type=click.Path(dir_okay=False, path_type=Path),
               help="Write a GIF of the episode.")
@@ -196,15 +206,17 @@ _PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); def
 @click.pass_context
 @user_errors
 def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: int,
-        kinematic: bool, time_limit: float, gui: bool, record: Path | None,
+        kinematic: bool, budget: str, time_limit: float | None, gui: bool, record: Path | None,
         as_json: bool) -> None:
     """Run one relocate-and-retrieve episode in the simulator."""
     from tamp.executor.episode import run_episode
     from tamp.scenario import Scenario
     from tamp.sim.camera import GifRecorder
 
+    if time_limit is not None and budget != "wall":
+        raise UserError("--time-limit is a wall-clock budget: it needs --budget wall")
     scenario = Scenario.load(path)
-    options = _episode_options(method, planner, seed, kinematic, time_limit)
+    options = _episode_options(method, planner, seed, kinematic, time_limit, budget)
     recorder = GifRecorder(record) if record is not None else None
     result = run_episode(scenario, options, on_frame=recorder, gui=gui, label=str(path))
     if as_json:
@@ -224,8 +236,9 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
               default=Path("out/demo"), show_default=True)
 @click.option("--kinematic", is_flag=True, help="Skip physics (faster).")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
+@_budget_option
 @user_errors
-def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
+def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, budget: str) -> None:
     """Run the bundled 10-object scene end to end; write a GIF and a top-down figure."""
     from tamp.executor.episode import run_episode
     from tamp.sim.camera import GifRecorder
@@ -238,7 +251,7 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool) -> None:
     click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
     recorder = GifRecorder(out_dir / "episode.gif")
-    result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0),
+    result = run_episode(scene, _episode_options(method, None, 0, kinematic, None, budget),
                          on_frame=recorder, gui=gui, label=str(DEFAULT_SCENE))
     click.echo(_episode_summary(result))
     recorder.save()
@@ -260,17 +273,18 @@ def _seeds(seeds: int | None, seed_range: str | None, default: int = 10) -> rang
 
 
 def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
-                methods: tuple[str, ...], mode: str, scenes_dir: Path | None) -> list[Any]:
+                methods: tuple[str, ...], mode: str, scenes_dir: Path | None,
+                budget: str = "count") -> list[Any]:
     """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
     from tamp.bench.runner import Job, scene_files
 
     if scenes_dir is None:
-        return [Job(n=n, seed=seed, method=m, mode=mode) for n in n_values for seed in seeds
-                for m in methods]
+        return [Job(n=n, seed=seed, method=m, mode=mode, budget=budget) for n in n_values
+                for seed in seeds for m in methods]
     if ctx.get_parameter_source("n_values") is ParameterSource.COMMANDLINE:
         raise UserError("--n and --scenes exclude each other: a scene file fixes its N")
-    return [Job.from_file(f, seed, m, mode) for f in scene_files(scenes_dir) for seed in seeds
-            for m in methods]
+    return [Job.from_file(f, seed, m, mode, budget=budget) for f in scene_files(scenes_dir)
+            for seed in seeds for m in methods]
 
 
 class _ListOptions(click.Command):
@@ -317,6 +331,7 @@ class _ListOptions(click.Command):
               help="Methods: --methods vfh baseline (or the flag repeated).")
 @click.option("--mode", type=click.Choice(["planar", "kinematic", "physics"]),
               default="planar", show_default=True)
+@_budget_option
 @click.option("--workers", type=click.IntRange(1), default=2, show_default=True,
               help="Local worker processes (unused with --cluster).")
 @click.option("--cluster", metavar="ADDRESS",
@@ -329,14 +344,14 @@ class _ListOptions(click.Command):
 @user_errors
 def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None,
           seeds: int | None, seed_range: str | None, methods: tuple[str, ...], mode: str,
-          workers: int, cluster: str | None, out_dir: Path, resume: bool) -> None:
+          budget: str, workers: int, cluster: str | None, out_dir: Path, resume: bool) -> None:
     """Run every method on the same seeded instances; append JSONL; write the reports."""
     from tamp.bench.report import write_reports
     from tamp.bench.runner import run_batch
 
     # One episode per scene file unless asked: a file is one instance, not a distribution.
     seed_values = _seeds(seeds, seed_range, default=1 if scenes_dir is not None else 10)
-    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir)
+    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir, budget)
     backend = None
     if cluster is not None:
         from tamp.bench.cluster import DaskBackend

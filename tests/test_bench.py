@@ -33,7 +33,7 @@ def test_every_record_is_flat_and_complete(tmp_path: Path) -> None:
     records = run(out, jobs(range(3)))
     assert len(records) == len(read_records(out)) == 24
     for r in records:
-        assert {"scene", "n", "seed", "method", "mode", "success", "relocations",
+        assert {"scene", "n", "seed", "method", "mode", "budget", "success", "relocations",
                 "execution_time_s", "planning_time_s", "failure_reason", "versions"} <= set(r)
         assert set(r["versions"]) == {"vfh-tamp", "pybullet", "ompl", "numpy"}
         assert all(not isinstance(v, dict) for k, v in r.items() if k != "versions")

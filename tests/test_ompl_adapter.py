@@ -27,6 +27,7 @@ from tamp.motion.ompl_adapter import (
     DIRECT,
     FOCUS_MARGIN,
     REASONS,
+    WALL_ONLY_PLANNERS,
     MotionOptions,
     MotionResult,
     available_planners,
@@ -83,6 +84,12 @@ def enclosed_goal_2d(q: np.ndarray) -> bool:
     return wall_2d()(q) and not ring
 
 
+def options_for(planner: str, **kwargs) -> MotionOptions:
+    """Options for ``planner`` under the default count budget, or wall time if it has none."""
+    budget = "wall" if planner in WALL_ONLY_PLANNERS else "count"
+    return MotionOptions(planner=planner, budget=budget, **kwargs)
+
+
 def invalid_points(path, is_valid, step: float) -> list[np.ndarray]:
     """Independent dense re-check of a polyline (vertices and segments)."""
     dense = interpolate_path(np.array(path), step)
@@ -124,6 +131,8 @@ def test_unknown_planner_name_raises_value_error_listing_the_names():
         {"fine_factor": 0},
         {"fine_factor": 2.5},
         {"max_checks": 0},
+        {"max_checks": 10.5},
+        {"budget": "cpu"},
         {"range": 0.0},
         {"max_waypoint_step": -1.0},
         {"seed": 0},
@@ -147,7 +156,7 @@ def test_default_resolution_is_documented_0_02_rad_rechecked_at_a_quarter():
 
 @pytest.mark.parametrize("planner", available_planners())
 def test_every_planner_solves_the_2d_toy_with_a_path_valid_at_4x_finer_resolution(planner):
-    result = plan_motion(START2, GOAL2, wall_2d(MARGIN), LO2, HI2, MotionOptions(planner=planner))
+    result = plan_motion(START2, GOAL2, wall_2d(MARGIN), LO2, HI2, options_for(planner))
     assert_solved(result, START2, GOAL2, wall_2d())
     assert result.planner == planner
     assert result.n_checks > 0
@@ -233,7 +242,7 @@ def test_fine_recheck_catches_a_wall_the_coarse_search_steps_over():
 
 
 def test_path_through_a_wall_the_search_missed_is_reported_as_invalid_path():
-    options = MotionOptions(retry_fine=False, time_limit_s=1.0)
+    options = MotionOptions(retry_fine=False, max_checks=10_000)
     result = plan_motion(START2, GOAL2, thin_wall(gap=False), LO2, HI2, options)
     assert not result.success
     assert result.reason == "invalid_path"
@@ -241,7 +250,7 @@ def test_path_through_a_wall_the_search_missed_is_reported_as_invalid_path():
 
 
 def test_a_closed_wall_never_yields_a_path_even_with_the_fine_retry():
-    options = MotionOptions(time_limit_s=0.2)
+    options = MotionOptions(max_checks=2000)
     result = plan_motion(START2, GOAL2, thin_wall(gap=False), LO2, HI2, options)
     assert result.reason in ("invalid_path", "timeout")
 
@@ -253,7 +262,7 @@ def test_the_search_resolution_is_a_euclidean_step_in_radians():
     def is_valid(q: np.ndarray) -> bool:
         return not 0.4895 <= q[0] <= 0.5105
 
-    options = MotionOptions(retry_fine=False, time_limit_s=0.3)
+    options = MotionOptions(retry_fine=False, max_checks=3000)
     for _ in range(3):
         assert plan_motion(START2, GOAL2, is_valid, LO2, HI2, options).reason == "timeout"
 
@@ -293,7 +302,7 @@ def test_a_path_outside_the_focus_box_is_still_found_in_the_full_bounds():
     def is_valid(q: np.ndarray) -> bool:
         return not (-0.05 <= q[0] <= 0.05) or 4.5 + MARGIN <= q[1] <= 5.5 - MARGIN
 
-    result = plan_motion(start, goal, is_valid, lo, hi, MotionOptions(time_limit_s=4.0))
+    result = plan_motion(start, goal, is_valid, lo, hi, MotionOptions(max_checks=80_000))
     assert result.success, result
     assert "(focused)" in result.detail
     assert max(q[1] for q in result.path) > 4.5
@@ -344,7 +353,7 @@ def test_goal_inside_an_obstacle_is_goal_invalid():
 
 @pytest.mark.parametrize("planner", ["rrtconnect", "prm", "bitstar"])
 def test_enclosed_goal_with_a_small_time_budget_is_returned_not_raised(planner):
-    options = MotionOptions(planner=planner, time_limit_s=0.1)
+    options = MotionOptions(planner=planner, budget="wall", time_limit_s=0.1)
     result = plan_motion(START2, GOAL2, enclosed_goal_2d, LO2, HI2, options)
     assert not result.success
     assert result.reason in ("timeout", "no_solution")
@@ -412,7 +421,8 @@ _TOY = textwrap.dedent(
         return not (0.45 <= q[0] <= 0.55) or (0.155 <= q[1] <= 0.245)
 
     def plan(planner="rrtconnect", seed=None, goal=(0.8, 0.8)):
-        options = MotionOptions(planner=planner, seed=seed)
+        budget = "wall" if planner in ("prm", "prmstar") else "count"
+        options = MotionOptions(planner=planner, seed=seed, budget=budget)
         return plan_motion([0.2, 0.8], goal, is_valid, np.zeros(2), np.ones(2), options)
     """
 )

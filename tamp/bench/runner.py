@@ -23,13 +23,20 @@ default) or :class:`tamp.bench.cluster.DaskBackend` (a Dask ``distributed`` sche
 only yield ``(job, record or exception)`` as jobs finish; skipping, appending, the progress bar
 and failed records are :func:`run_batch`'s alone, so the two cannot drift apart.
 
+Every record has ``budget``: what stopped the episode's OMPL searches, ``count`` (a number of
+collision checks, the default: the same job gives the same record on any machine, timings
+apart) or ``wall`` (wall-clock seconds), from :attr:`Job.budget`; ``null`` for planar jobs,
+which plan no motion. Records written before that column existed ran with ``wall``.
+
 Keys (what resume compares):
 
 - generated: ``gen-n{N}-s{seed}[-g{min_gap}]|{method}|{mode}``;
 - scene file: ``{stem}#{digest}-s{seed}|{method}|{mode}``, ``digest`` the first 12 hex digits
   of the SHA-256 of the scene's canonical JSON. Renaming or moving the folder keeps the key;
   editing the scene changes it, so an edited scene is run again rather than silently skipped
-  (its old records stay in the file: use a fresh ``--out`` or ``--no-resume`` to drop them).
+  (its old records stay in the file: use a fresh ``--out`` or ``--no-resume`` to drop them);
+- an episode with the ``wall`` budget adds ``|wall``, so the two budgets never resume each
+  other's records.
 """
 
 from __future__ import annotations
@@ -117,6 +124,9 @@ class Job:
     scene_file : SceneFile | None
         The scene to run; ``None`` means the generated instance ``(n, seed, min_gap)``.
         Build file jobs with :meth:`from_file`, which fills ``n`` in.
+    budget : {"count", "wall"}
+        What stops the episode's OMPL searches (:attr:`MotionOptions.budget
+        <tamp.motion.ompl_adapter.MotionOptions.budget>`); unused in ``planar`` mode.
     """
 
     n: int
@@ -125,17 +135,22 @@ class Job:
     mode: str
     min_gap: float = 0.0
     scene_file: SceneFile | None = None
+    budget: str = "count"
 
     def __post_init__(self) -> None:
+        if self.budget not in ("count", "wall"):
+            raise ValueError(f"budget must be count or wall, got {self.budget!r}")
         if self.scene_file is not None and (self.n != len(self.scene_file.scene.objects)
                                             or self.min_gap):
             raise ValueError(f"job on {self.scene_file.name}: n must be its object count "
                              f"({len(self.scene_file.scene.objects)}) and min_gap 0")
 
     @classmethod
-    def from_file(cls, scene_file: SceneFile, seed: int, method: str, mode: str) -> Job:
+    def from_file(cls, scene_file: SceneFile, seed: int, method: str, mode: str,
+                  budget: str = "count") -> Job:
         """The job running ``scene_file`` with episode seed ``seed``."""
-        return cls(len(scene_file.scene.objects), seed, method, mode, scene_file=scene_file)
+        return cls(len(scene_file.scene.objects), seed, method, mode, scene_file=scene_file,
+                   budget=budget)
 
     @property
     def scene_name(self) -> str:
@@ -151,7 +166,8 @@ class Job:
         else:
             gap = f"-g{self.min_gap:g}" if self.min_gap else ""
             instance = f"gen-n{self.n}-s{self.seed}{gap}"
-        return f"{instance}|{self.method}|{self.mode}"
+        budget = "|wall" if self.mode != "planar" and self.budget == "wall" else ""
+        return f"{instance}|{self.method}|{self.mode}{budget}"
 
     def scene(self) -> Scene:
         """The instance this job runs."""
@@ -216,6 +232,7 @@ def run_job(job: Job, *, quiet: bool = True) -> dict[str, Any]:
 def _identity(job: Job) -> dict[str, Any]:
     return {"key": job.key, "scene": job.scene_name, "n": job.n, "seed": job.seed,
             "method": job.method, "mode": job.mode,
+            "budget": None if job.mode == "planar" else job.budget,
             "gaussian_threshold": gaussian_threshold(job.method)}
 
 
@@ -240,8 +257,10 @@ def _run(job: Job) -> dict[str, Any]:
 
     from tamp.executor.episode import EpisodeOptions, run_episode
 
-    options = replace(EpisodeOptions(), method=job.method, seed=job.seed,
-                      physics=job.mode == "physics")
+    defaults = EpisodeOptions()
+    motion = replace(defaults.motion, motion=replace(defaults.motion.motion, budget=job.budget))
+    options = replace(defaults, method=job.method, seed=job.seed, physics=job.mode == "physics",
+                      motion=motion)
     episode = run_episode(scene, options)
     return {"success": episode.success, "failure_reason": episode.failure_reason,
             "relocations": len(episode.relocations),

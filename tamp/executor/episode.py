@@ -644,6 +644,6 @@ def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = Non
             relocations=tuple(episode.relocated), steps=tuple(episode.steps),
             execution_time_s=episode.controller.time_s, planning_time_s=episode.planning_s,
             disturbed=episode.disturbed(), events_applied=tuple(episode.applied),
-            initial_plan=episode.initial_plan)
+            initial_plan=episode.initial_plan, budget=options.motion.motion.budget)
     finally:
         world.close()

@@ -128,7 +128,8 @@ class MotionSettings:
         home-to-pre-grasp queries in a 20-object shelf they solved every query where OMPL's
         generic 0.02 rad / default range timed out on most deep ones.
     budget_growth : float
-        A failed OMPL query is retried once with ``time_limit_s * budget_growth``.
+        A failed OMPL query is retried once with its budget (``max_checks`` or
+        ``time_limit_s``, as ``motion.budget`` says) times ``budget_growth``.
     margin : float
         Collision margin (m).
     grasp : GraspOptions

@@ -91,6 +91,7 @@ class EpisodeResult:
     disturbed: tuple[Disturbance, ...]
     events_applied: tuple[str, ...] = ()
     initial_plan: tuple[str, ...] = ()
+    budget: str = "count"  # what stopped the OMPL searches: "count" (checks) or "wall" (s)
 
     @property
     def placements(self) -> dict[str, tuple[float, float]]:
@@ -107,6 +108,7 @@ class EpisodeResult:
             "planner": self.planner,
             "seed": self.seed,
             "mode": self.mode,
+            "budget": self.budget,
             "success": self.success,
             "failure_reason": self.failure_reason,
             "relocations": list(self.relocations),

@@ -74,9 +74,32 @@ OMPL objects of a query, including the ones holding Python callbacks, are create
 inside one call and never form reference cycles, so nanobind's "leaked instances" report never
 appears at interpreter exit.
 
+Budgets: a count, or wall time
+------------------------------
+:attr:`MotionOptions.budget` says what stops a search that has not found a path yet:
+
+``"count"`` (the default, deterministic)
+    :attr:`MotionOptions.max_checks` validity checks. The adapter counts every call of
+    ``is_valid`` in its own checker and motion validator, and a Python
+    ``PlannerTerminationCondition`` built from a callable ends the search once the count is
+    reached. OMPL evaluates that condition in the planning thread between iterations, and
+    each iteration checks at least one configuration, so the search stops at the same
+    iteration whatever the machine's speed or load: with the same seed, a query gives the
+    same path (or the same failure) everywhere. No wall-clock condition takes part, not even
+    as a safety net: the count itself bounds the work. ``prm`` and ``prmstar`` are refused in
+    this mode (:data:`WALL_ONLY_PLANNERS`): they grow their roadmap in a worker thread while
+    the calling thread polls the condition, so where they stop depends on thread timing, and
+    a Python condition polled off-thread deadlocks them.
+``"wall"``
+    :attr:`MotionOptions.time_limit_s` seconds of wall time, OMPL's timed condition; what a
+    query returns then depends on how fast the machine is at that moment.
+
+Either way the straight-segment check, the choice of the end to grow from, the simplification
+and the fine re-check are outside the budget; they do a fixed amount of work for a given path.
+
 Exceptions raised by ``is_valid`` are the caller's bugs and propagate; one raised inside an
-OMPL callback stops the planner (``prm``/``prmstar``: at their time budget, see
-:attr:`MotionOptions.max_checks`) and is re-raised once the OMPL objects are released.
+OMPL callback stops the planner (``prm``/``prmstar``: at their time budget) and is re-raised
+once the OMPL objects are released.
 """
 
 from __future__ import annotations
@@ -144,17 +167,44 @@ PLANNERS: Mapping[str, PlannerFactory] = MappingProxyType(
 """Planner registry: name -> factory taking an OMPL ``SpaceInformation`` (the 2.0 bindings
 have no lookup by name)."""
 
+Budget = Literal["count", "wall"]
+#: Budget modes of :attr:`MotionOptions.budget` (see the module docstring).
+BUDGETS: tuple[str, ...] = ("count", "wall")
+#: Validity checks of a search's budget in ``count`` mode, before the executor's retry (which
+#: multiplies it). Calibrated on the wall mode's 2 s: searches on the shelf that cannot succeed
+#: made 15,000-46,000 checks in 2 s (median 38,000) with the JACO's checker on a quiet machine
+#: of the project's kind (7,600-23,000 checks/s: collision-rich configurations cost more), so
+#: both modes give up on about the same queries (README, "Reproducibility").
+DEFAULT_MAX_CHECKS = 40_000
+
 # Endpoints of a returned OMPL path must coincide with the query's (rad).
 _ENDPOINT_TOL = 1e-9
-# PRM's solve polls the termination condition from a worker thread while the calling thread
-# holds the GIL, so a Python termination callback deadlocks it (measured with the 2.0.1 wheel).
-_PTC_POLLED_OFF_THREAD = frozenset({"prm", "prmstar"})
+#: Planners that cannot stop on a count. PRM's solve grows the roadmap in a worker thread and
+#: polls the termination condition from another while the calling thread holds the GIL: a
+#: Python condition deadlocks it (measured with the 2.0.1 wheel), and where a roadmap stops
+#: growing depends on thread timing anyway.
+WALL_ONLY_PLANNERS = frozenset({"prm", "prmstar"})
 #: How far (rad) the first search box reaches beyond start and goal on every joint.
 FOCUS_MARGIN = math.pi / 2
-#: Share of the time and check budgets given to the search in that box.
+#: Share of the check or time budget given to the search in that box.
 _FOCUS_SHARE = 0.5
 #: Distance (rad) of the axis neighbours that measure how constrained an end is.
 PROBE_RADIUS = 0.25
+
+
+def ompl_class_name(planner: str) -> str:
+    """OMPL's class name of a registered planner (``"rrt"`` -> ``"RRT"``), for benchmark logs."""
+    planner_factory(planner)
+    return _OMPL_CLASSES[planner]
+
+
+def planner_status_names() -> tuple[str, ...]:
+    """OMPL's planner status names (``PlannerStatus::asString``) in the enum's order.
+
+    The ``status`` enum of OMPL's benchmark logs (:mod:`tamp.bench.ompl_log`).
+    """
+    kinds = [k for k in ob.PlannerStatus.PlannerStatusType if k.name != "TYPE_COUNT"]
+    return tuple(ob.PlannerStatus(k).asString() for k in sorted(kinds, key=lambda k: k.value))
 
 
 def available_planners() -> tuple[str, ...]:
@@ -189,16 +239,19 @@ class MotionOptions:
         constrained end, see the module docstring): on the shelf benchmark
         (``scripts/bench_motion.py``) it needs about half the checks of ``rrtconnect`` on
         deep queries and has the shorter tail.
+    budget : {"count", "wall"}
+        What stops the search (module docstring, "Budgets"): ``"count"`` (default,
+        deterministic) stops after :attr:`max_checks` validity checks and refuses the
+        :data:`WALL_ONLY_PLANNERS`; ``"wall"`` stops after :attr:`time_limit_s`.
     time_limit_s : float
-        Wall-clock budget of the planner's search (s), shared by its two stages (half in the
-        box around start and goal, the rest in the full bounds if needed; see the module
-        docstring). The checks before it (straight segment, choice of the end to grow from)
-        and after it (fine re-check) are extra and bounded by the path length.
-    max_checks : int | None
-        Optional budget of validity checks for the search, shared like the time; a
-        deterministic alternative to the time budget (the search stops at whichever comes
-        first). Ignored by ``prm`` and ``prmstar``, which poll their termination condition
-        from a worker thread that cannot call back into Python.
+        ``wall`` mode: wall-clock budget of the planner's search (s), shared by its two stages
+        (half in the box around start and goal, the rest in the full bounds if needed; see the
+        module docstring). Unused in ``count`` mode. The checks before the search (straight
+        segment, choice of the end to grow from) and after it (fine re-check) are extra and
+        bounded by the path length.
+    max_checks : int
+        ``count`` mode: validity checks of the search, shared by its stages like the time
+        (default :data:`DEFAULT_MAX_CHECKS`). Unused in ``wall`` mode.
     first_solution : bool
         Stop at the first exact solution, also for asymptotically optimal planners
         (BITstar, RRT*, PRM*, AORRTC, ...). ``False`` lets those refine until the time budget.
@@ -231,8 +284,9 @@ class MotionOptions:
     """
 
     planner: str = DEFAULT_PLANNER
+    budget: Budget = "count"
     time_limit_s: float = 2.0
-    max_checks: int | None = None
+    max_checks: int = DEFAULT_MAX_CHECKS
     first_solution: bool = True
     resolution: float = 0.02
     fine_factor: int = 4
@@ -245,10 +299,16 @@ class MotionOptions:
 
     def __post_init__(self) -> None:
         planner_factory(self.planner)
+        if self.budget not in BUDGETS:
+            raise ValueError(f"budget must be one of {', '.join(BUDGETS)}, got {self.budget!r}")
+        if self.budget == "count" and self.planner in WALL_ONLY_PLANNERS:
+            raise ValueError(f"planner {self.planner} cannot stop on a count of checks (it grows "
+                             "its roadmap in a worker thread), so it has no deterministic "
+                             "budget; use the wall-clock budget (--budget wall)")
         if not (math.isfinite(self.time_limit_s) and self.time_limit_s > 0):
             raise ValueError(f"time_limit_s must be finite and > 0, got {self.time_limit_s}")
-        if self.max_checks is not None and self.max_checks < 1:
-            raise ValueError(f"max_checks must be >= 1 or None, got {self.max_checks}")
+        if not (isinstance(self.max_checks, int) and self.max_checks >= 1):
+            raise ValueError(f"max_checks must be an int >= 1, got {self.max_checks!r}")
         if not (math.isfinite(self.resolution) and self.resolution > 0):
             raise ValueError(f"resolution must be finite and > 0, got {self.resolution}")
         if not (isinstance(self.fine_factor, int) and self.fine_factor >= 1):
@@ -623,12 +683,12 @@ def _run_ompl(
     checker: _CountingChecker,
     options: MotionOptions,
     resolution: float,
-    time_limit_s: float,
-    max_checks: int | None,
+    share: float,
 ) -> _Search:
     """Solve and simplify with OMPL in ``[lower, upper]``, motion checks at ``resolution``.
 
-    Every OMPL object is local and dies on return (the motion validator holds no OMPL object,
+    The search gets ``share`` of the options' budget (checks or seconds). Every OMPL object is
+    local and dies on return (the motion validator holds no OMPL object,
     so no reference cycle keeps one alive).
     """
     global _rng_started
@@ -674,22 +734,27 @@ def _run_ompl(
     planner.setup()
 
     checks_before = checker.n
+    max_checks = max(1, round(options.max_checks * share))
+    time_limit_s = options.time_limit_s * share
 
     def out_of_checks() -> bool:
-        if checker.error is not None:
-            return True
-        return max_checks is not None and checker.n - checks_before >= max_checks
+        # also ends the search once a callback raised (the error is re-raised after cleanup)
+        return checker.error is not None or checker.n - checks_before >= max_checks
 
-    ptc = ob.timedPlannerTerminationCondition(time_limit_s)
-    if options.planner not in _PTC_POLLED_OFF_THREAD:
-        ptc = ob.plannerOrTerminationCondition(ptc, ob.PlannerTerminationCondition(out_of_checks))
+    if options.budget == "count":
+        ptc = ob.PlannerTerminationCondition(out_of_checks)
+    else:
+        ptc = ob.timedPlannerTerminationCondition(time_limit_s)
+        if options.planner not in WALL_ONLY_PLANNERS:  # they cannot poll a Python condition
+            ptc = ob.plannerOrTerminationCondition(
+                ptc, ob.PlannerTerminationCondition(lambda: checker.error is not None))
     if options.first_solution:
         ptc = ob.plannerOrTerminationCondition(ptc, ob.exactSolnPlannerTerminationCondition(pdef))
     t_solve = time.perf_counter()
     status = planner.solve(ptc)
     solve_s = time.perf_counter() - t_solve
     detail = f"OMPL status: {status.asString()}"
-    budget_spent = solve_s >= time_limit_s or out_of_checks()
+    budget_spent = out_of_checks() if options.budget == "count" else solve_s >= time_limit_s
     raw = simplified = None
     if checker.error is None and pdef.hasExactSolution():
         path = pdef.getSolutionPath()
@@ -821,10 +886,7 @@ def plan_motion(
         stages = [(*focus, _FOCUS_SHARE, " (focused)"), (lo, hi, 1.0 - _FOCUS_SHARE, "")]
     for attempt, resolution in enumerate(resolutions):
         for stage, (s_lo, s_hi, share, label) in enumerate(stages):
-            budget = (None if options.max_checks is None
-                      else max(1, round(options.max_checks * share)))
-            search = _run_ompl(q_from, q_to, s_lo, s_hi, checker, options, resolution,
-                               options.time_limit_s * share, budget)
+            search = _run_ompl(q_from, q_to, s_lo, s_hi, checker, options, resolution, share)
             if checker.error is not None:
                 error, checker.error = checker.error, None
                 raise error
