@@ -9,7 +9,9 @@ per episode. Failure reasons are listed below the table.
 
 Each episode runs in its own worker process (``tamp.bench.runner``, the engine of
 ``tamp bench``): OMPL's RNG is process-wide and can be seeded only once, so this is the only
-way two runs of one seed agree.
+way two runs of one seed agree. The OMPL searches stop on a count of checks (``--budget
+count``, the default: the same records on any machine at any load, timings apart) or on wall
+time (``--budget wall``).
 
 Run: ``python scripts/bench_episodes.py`` (30 scenes per N in 4, 6, 8, 10 and 10 at N = 20),
 or shrink it, e.g. ``--n 4 6 --scenes 10 --mode physics``. ``--jsonl OUT`` appends one flat
@@ -84,13 +86,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--methods", nargs="+", default=["vfh"])
     parser.add_argument("--mode", choices=("kinematic", "physics"), default="kinematic")
+    parser.add_argument("--budget", choices=("count", "wall"), default="count",
+                        help="what stops an OMPL search: validity checks or wall time")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--min-gap", type=float, default=0.0,
                         help="smallest gap between generated footprints (m); 0 = the paper's")
     parser.add_argument("--jsonl", default=None, help="append one record per episode here")
     args = parser.parse_args(argv)
 
-    jobs = [Job(n, seed, method, args.mode, args.min_gap) for n in args.n
+    jobs = [Job(n, seed, method, args.mode, args.min_gap, budget=args.budget) for n in args.n
             for seed in range(args.first_seed, args.first_seed + scenes_for(n, args.scenes))
             for method in args.methods]
     with tempfile.TemporaryDirectory() as scratch:
@@ -99,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.jsonl:  # resumed: report on every record of these jobs
             keys = {j.key for j in jobs}
             records = [r for r in read_records(out) if r["key"] in keys]
-    label = args.mode + (f", min_gap {args.min_gap:g} m" if args.min_gap else "")
+    label = (args.mode + f", {args.budget} budget"
+             + (f", min_gap {args.min_gap:g} m" if args.min_gap else ""))
     sys.stdout.write("\n".join(table(records, label)) + "\n")
     return 0
 
