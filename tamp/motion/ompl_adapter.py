@@ -171,10 +171,10 @@ Budget = Literal["count", "wall"]
 #: Budget modes of :attr:`MotionOptions.budget` (see the module docstring).
 BUDGETS: tuple[str, ...] = ("count", "wall")
 #: Validity checks of a search's budget in ``count`` mode, before the executor's retry (which
-#: multiplies it). Calibrated on the wall mode's 2 s: searches on the shelf that cannot succeed
-#: made 15,000-46,000 checks in 2 s (median 38,000) with the JACO's checker on a quiet machine
-#: of the project's kind (7,600-23,000 checks/s: collision-rich configurations cost more), so
-#: both modes give up on about the same queries (README, "Reproducibility").
+#: multiplies it). Calibrated on the wall mode's 2 s: shelf queries made impossible (start and
+#: goal cut apart) made 15,000-46,000 checks in 2 s (median 38,000) with the JACO's checker on
+#: a 2-core machine of the project's kind (7,600-23,000 checks/s: collision-rich configurations
+#: cost more), so both modes give up on about the same queries (README, "Reproducibility").
 DEFAULT_MAX_CHECKS = 40_000
 
 # Endpoints of a returned OMPL path must coincide with the query's (rad).
