@@ -145,3 +145,24 @@ def test_a_setup_that_would_end_the_block_early_is_refused() -> None:
     with pytest.raises(ValueError, match=r"\|>>>"):
         log_text(experiment, planner_status_names())
     assert math.isinf(experiment.time_limit_s)
+
+
+def test_the_motion_benchmark_names_one_experiment_per_query_set_and_planner(load_script):
+    from dataclasses import replace
+
+    from tamp.executor.motions import ARM_MOTION
+    from tamp.generator import GeneratorOptions, generate
+
+    bench_motion = load_script("bench_motion")
+    scene = generate(GeneratorOptions(n=6), 1)
+    runs = [Run(0.02, "ok", 900, 2.5, 3, 6.1), Run(0.9, "timeout", 40_012)]
+    count = bench_motion.experiment("deep", "rrt", scene, ARM_MOTION, runs, 1, 1.0)
+    assert (count.name, count.planner) == (f"{scene.name}-deep", "geometric_RRT")
+    assert math.isinf(count.time_limit_s) and count.settings["budget"] == "count"
+    assert count.settings["max checks"] == str(ARM_MOTION.max_checks)
+    wall = bench_motion.experiment("deep", "kpiece", scene, replace(ARM_MOTION, budget="wall"),
+                                   runs, 1, 1.0)
+    assert wall.planner == "geometric_KPIECE1" and wall.time_limit_s == ARM_MOTION.time_limit_s
+    text = log_text(count, planner_status_names())
+    assert text.count("\nExperiment ") == 1 and text.startswith("OMPL version ")
+    assert "\n2 runs\n0.02; 1; 6; 1; 900; 2.5; 3; 6.1; \n0.9; 0; 4; ; 40012; ; ; ; \n.\n" in text
