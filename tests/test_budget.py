@@ -14,6 +14,7 @@ import sys
 import textwrap
 from collections.abc import Iterator
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -198,7 +199,19 @@ def test_bench_records_name_their_budget_and_the_budgets_never_share_a_key() -> 
         Job(6, 1, "vfh", "kinematic", budget="cpu")
 
 
-def test_an_episode_record_carries_the_budget_it_ran_with() -> None:
-    record = run_job(Job(4, 1, "vfh", "kinematic", budget="wall"))
-    assert record["budget"] == "wall"
-    assert record["success"] is True, record["failure_reason"]
+def test_an_episode_job_runs_with_its_budget_and_records_it(monkeypatch) -> None:
+    import tamp.executor.episode as episode
+
+    seen = []
+
+    def fake_episode(scene, options):  # the episode itself is tested above
+        seen.append(options.motion.motion)
+        return SimpleNamespace(success=True, failure_reason=None, relocations=("o1",),
+                               execution_time_s=1.0, planning_time_s=0.1, disturbed=())
+
+    monkeypatch.setattr(episode, "run_episode", fake_episode)
+    for budget in BUDGETS:
+        record = run_job(Job(4, 1, "vfh", "kinematic", budget=budget))
+        assert record["budget"] == budget and record["success"] is True, record
+        assert seen[-1].budget == budget
+        assert seen[-1].resolution == 0.04, "the arm's other settings are kept"
