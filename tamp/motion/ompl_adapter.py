@@ -254,7 +254,8 @@ class MotionOptions:
         (default :data:`DEFAULT_MAX_CHECKS`). Unused in ``wall`` mode.
     first_solution : bool
         Stop at the first exact solution, also for asymptotically optimal planners
-        (BITstar, RRT*, PRM*, AORRTC, ...). ``False`` lets those refine until the time budget.
+        (BITstar, RRT*, PRM*, AORRTC, ...). ``False`` lets those refine until the budget (checks
+        or time) is spent.
     resolution : float
         Motion-check step (rad): largest Euclidean joint-space distance between consecutive
         checked configurations of an edge during the search. Default 0.02 rad.
