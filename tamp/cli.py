@@ -274,14 +274,14 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
 
 
 def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
-                     time_limit: float, hand: str = "disc") -> Any:
+                     time_limit: float | None, budget: str, hand: str = "disc") -> Any:
     from dataclasses import replace
 
     from tamp.executor.arm import ARM_MOTION, MotionSettings
     from tamp.executor.episode import EpisodeOptions
 
-    motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner,
-                     time_limit_s=time_limit)
+    motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner, budget=budget,
+                     time_limit_s=time_limit or ARM_MOTION.time_limit_s)
     return EpisodeOptions(method=method, seed=seed, physics=not kinematic,
                           motion=MotionSettings(motion=motion), plan_hand=hand)
 
@@ -338,6 +338,14 @@ def _episode_summary(result: Any) -> str:
 
 _PLANNER_HELP = ("OMPL planner (rrt, rrtconnect, bitstar, aorrtc, prm, ...); default: the "
                  "motion layer's, rrt (fastest on scripts/bench_motion.py).")
+_BUDGET_HELP = ("What stops an OMPL search: count = a fixed number of collision checks (the same "
+                "seed gives the same episode on any machine, at any load); wall = wall-clock "
+                "seconds (--time-limit).")
+
+
+def _budget_option(fn: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option("--budget", type=click.Choice(["count", "wall"]), default="count",
+                        show_default=True, help=_BUDGET_HELP)(fn)
 
 
 _SIZE_HELP = "Recording size in pixels, width and height."
@@ -369,8 +377,10 @@ def _not_fired(scenario: Any, result: Any) -> list[str]:
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True,
               help="Episode seed (IK restarts, OMPL): the same seed gives the same episode.")
 @click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics.")
-@click.option("--time-limit", type=click.FloatRange(min=0.01), default=2.0, show_default=True,
-              help="OMPL budget per query (s); a failed query is retried with 4x.")
+@_budget_option
+@click.option("--time-limit", type=click.FloatRange(min=0.01),
+              help="With --budget wall: OMPL budget per query (s, default 2); a failed query is "
+                   "retried with 4x.")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
 @click.option("--record", type=click.Path(dir_okay=False, path_type=Path),
               help="Write a recording of the episode: .gif, or .mp4 with the video extra.")
@@ -382,16 +392,18 @@ def _not_fired(scenario: Any, result: Any) -> list[str]:
 @click.pass_context
 @user_errors
 def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: int,
-        kinematic: bool, time_limit: float, gui: bool, record: Path | None,
-        size: tuple[int, int], as_json: bool, hand: str) -> None:
+        kinematic: bool, budget: str, time_limit: float | None, gui: bool,
+        record: Path | None, size: tuple[int, int], as_json: bool, hand: str) -> None:
     """Run one relocate-and-retrieve episode in the simulator."""
     from tamp.executor.episode import run_episode
     from tamp.scenario import Scenario
 
+    if time_limit is not None and budget != "wall":
+        raise UserError("--time-limit is a wall-clock budget: it needs --budget wall")
     _check_display(gui)
     recorder = _recorder(record, size)
     scenario = Scenario.load(path)
-    options = _episode_options(method, planner, seed, kinematic, time_limit, hand)
+    options = _episode_options(method, planner, seed, kinematic, time_limit, budget, hand)
     printer = _StepPrinter(enabled=not as_json)
     result = run_episode(scenario, options, on_frame=recorder, on_step=printer,
                          on_planning=printer.planning, gui=gui, label=str(path))
@@ -419,11 +431,12 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
 @click.option("--size", nargs=2, type=int, default=(640, 480), show_default=True,
               metavar="W H", help=_SIZE_HELP)
+@_budget_option
 @_hand_option(EPISODE_HAND)
 @verbose_option
 @user_errors
 def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int, int],
-         hand: str) -> None:
+         budget: str, hand: str) -> None:
     """Run the bundled 10-object scene end to end; write a GIF and a top-down figure."""
     from tamp.executor.episode import run_episode
     from tamp.viz.topdown import draw_plan
@@ -441,7 +454,7 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int
     click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
     printer = _StepPrinter(enabled=True)
-    result = run_episode(scene, _episode_options(method, None, 0, kinematic, 2.0, hand),
+    result = run_episode(scene, _episode_options(method, None, 0, kinematic, None, budget, hand),
                          on_frame=recorder, on_step=printer, on_planning=printer.planning,
                          gui=gui, label=str(DEFAULT_SCENE))
     click.echo(_episode_summary(result))
@@ -465,16 +478,16 @@ def _seeds(seeds: int | None, seed_range: str | None, default: int = 10) -> rang
 
 def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
                 methods: tuple[str, ...], mode: str, scenes_dir: Path | None,
-                hand: str | None = None) -> list[Any]:
+                hand: str | None = None, budget: str = "count") -> list[Any]:
     """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
     from tamp.bench.runner import Job, scene_files
 
     if scenes_dir is None:
-        return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand) for n in n_values
-                for seed in seeds for m in methods]
+        return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand, budget=budget)
+                for n in n_values for seed in seeds for m in methods]
     if ctx.get_parameter_source("n_values") is ParameterSource.COMMANDLINE:
         raise UserError("--n and --scenes exclude each other: a scene file fixes its N")
-    return [Job.from_file(f, seed, m, mode, hand) for f in scene_files(scenes_dir)
+    return [Job.from_file(f, seed, m, mode, hand, budget) for f in scene_files(scenes_dir)
             for seed in seeds for m in methods]
 
 
@@ -522,6 +535,7 @@ class _ListOptions(click.Command):
               help="Methods: --methods vfh baseline (or the flag repeated).")
 @click.option("--mode", type=click.Choice(["planar", "kinematic", "physics"]),
               default="planar", show_default=True)
+@_budget_option
 @click.option("--workers", type=click.IntRange(1), default=2, show_default=True,
               help="Local worker processes (unused with --cluster).")
 @click.option("--cluster", metavar="ADDRESS",
@@ -537,7 +551,7 @@ class _ListOptions(click.Command):
 @user_errors
 def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None,
           seeds: int | None, seed_range: str | None, methods: tuple[str, ...], mode: str,
-          workers: int, cluster: str | None, out_dir: Path, resume: bool,
+          budget: str, workers: int, cluster: str | None, out_dir: Path, resume: bool,
           hand: str | None) -> None:
     """Run every method on the same seeded instances; append JSONL; write the reports.
 
@@ -551,7 +565,7 @@ def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None
     check_folder(out_dir, "--out")
     # One episode per scene file unless asked: a file is one instance, not a distribution.
     seed_values = _seeds(seeds, seed_range, default=1 if scenes_dir is not None else 10)
-    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir, hand)
+    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir, hand, budget)
     backend = None
     if cluster is not None:
         from tamp.bench.cluster import DaskBackend

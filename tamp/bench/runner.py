@@ -33,13 +33,20 @@ default) or :class:`tamp.bench.cluster.DaskBackend` (a Dask ``distributed`` sche
 only yield ``(job, record or exception)`` as jobs finish; skipping, appending, the progress bar
 and failed records are :func:`run_batch`'s alone, so the two cannot drift apart.
 
+Every record has ``budget``: what stopped the episode's OMPL searches, ``count`` (a number of
+collision checks, the default: the same job gives the same record on any machine, timings
+apart) or ``wall`` (wall-clock seconds), from :attr:`Job.budget`; ``null`` for planar jobs,
+which plan no motion. Records written before that column existed ran with ``wall``.
+
 Keys (what resume compares):
 
 - generated: ``gen-n{N}-s{seed}[-g{min_gap}]|{method}|{mode}``;
 - scene file: ``{stem}#{digest}-s{seed}|{method}|{mode}``, ``digest`` the first 12 hex digits
   of the SHA-256 of the scene's canonical JSON. Renaming or moving the folder keeps the key;
   editing the scene changes it, so an edited scene is run again rather than silently skipped
-  (its old records stay in the file: use a fresh ``--out`` or ``--no-resume`` to drop them).
+  (its old records stay in the file: use a fresh ``--out`` or ``--no-resume`` to drop them);
+- an episode with the ``wall`` budget adds ``|wall``, so the two budgets never resume each
+  other's records.
 """
 
 from __future__ import annotations
@@ -136,6 +143,9 @@ class Job:
     scene_file : SceneFile | None
         The scene to run; ``None`` means the generated instance ``(n, seed, min_gap)``.
         Build file jobs with :meth:`from_file`, which fills ``n`` in.
+    budget : {"count", "wall"}
+        What stops the episode's OMPL searches (:attr:`MotionOptions.budget
+        <tamp.motion.ompl_adapter.MotionOptions.budget>`); unused in ``planar`` mode.
     """
 
     n: int
@@ -145,10 +155,13 @@ class Job:
     min_gap: float = 0.0
     scene_file: SceneFile | None = None
     hand: str | None = None
+    budget: str = "count"
 
     def __post_init__(self) -> None:
         if self.hand not in (None, "disc", "robot"):
             raise ValueError(f"unknown hand {self.hand!r} (known: disc, robot)")
+        if self.budget not in ("count", "wall"):
+            raise ValueError(f"budget must be count or wall, got {self.budget!r}")
         if self.scene_file is not None and (self.n != len(self.scene_file.scene.objects)
                                             or self.min_gap):
             raise ValueError(f"job on {self.scene_file.name}: n must be its object count "
@@ -156,10 +169,10 @@ class Job:
 
     @classmethod
     def from_file(cls, scene_file: SceneFile, seed: int, method: str, mode: str,
-                  hand: str | None = None) -> Job:
+                  hand: str | None = None, budget: str = "count") -> Job:
         """The job running ``scene_file`` with episode seed ``seed``."""
         return cls(len(scene_file.scene.objects), seed, method, mode, scene_file=scene_file,
-                   hand=hand)
+                   hand=hand, budget=budget)
 
     @property
     def scene_name(self) -> str:
@@ -186,10 +199,11 @@ class Job:
             gap = f"-g{self.min_gap:g}" if self.min_gap else ""
             instance = f"gen-n{self.n}-s{self.seed}{gap}"
         # A hand other than the mode's default is part of the key; the default keeps the keys
-        # that files written before the hand model have.
+        # that files written before the hand model have. So is a wall-clock budget.
         default = Job(self.n, self.seed, self.method, self.mode).plan_hand
         hand = "" if self.plan_hand == default else f"|hand-{self.plan_hand}"
-        return f"{instance}|{self.method}|{self.mode}{hand}"
+        budget = "|wall" if self.mode != "planar" and self.budget == "wall" else ""
+        return f"{instance}|{self.method}|{self.mode}{budget}{hand}"
 
     def scene(self) -> Scene:
         """The instance this job runs."""
@@ -254,6 +268,7 @@ def run_job(job: Job, *, quiet: bool = True) -> dict[str, Any]:
 def _identity(job: Job) -> dict[str, Any]:
     return {"key": job.key, "scene": job.scene_name, "n": job.n, "seed": job.seed,
             "method": job.method, "mode": job.mode, "hand": job.plan_hand,
+            "budget": None if job.mode == "planar" else job.budget,
             "gaussian_threshold": gaussian_threshold(job.method)}
 
 
@@ -282,8 +297,10 @@ def _run(job: Job) -> dict[str, Any]:
 
     from tamp.executor.episode import EpisodeOptions, run_episode
 
-    options = replace(EpisodeOptions(), method=job.method, seed=job.seed,
-                      physics=job.mode == "physics", plan_hand=job.plan_hand)
+    defaults = EpisodeOptions()
+    motion = replace(defaults.motion, motion=replace(defaults.motion.motion, budget=job.budget))
+    options = replace(defaults, method=job.method, seed=job.seed, physics=job.mode == "physics",
+                      motion=motion, plan_hand=job.plan_hand)
     episode = run_episode(scene, options)
     return {"success": episode.success, "failure_reason": episode.failure_reason,
             "proven_optimal": None,  # the executor replans after every pick; see the README

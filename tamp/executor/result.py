@@ -88,6 +88,7 @@ class EpisodeResult:
     disturbed: tuple[Disturbance, ...]
     events_applied: tuple[str, ...] = ()
     initial_plan: tuple[str, ...] = ()
+    budget: str = "count"  # what stopped the OMPL searches: "count" (checks) or "wall" (s)
 
     @property
     def placements(self) -> dict[str, tuple[float, float]]:
@@ -125,6 +126,7 @@ class EpisodeResult:
             "planner": self.planner,
             "seed": self.seed,
             "mode": self.mode,
+            "budget": self.budget,
             "success": self.success,
             "failure_reason": self.failure_reason,
             "failure": None if self.failure is None else self.failure.to_json_dict(),
