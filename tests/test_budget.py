@@ -157,7 +157,7 @@ def run_episode_process(scene: Path, seed: int, *extra: str) -> dict:
 
 def test_the_same_episodes_on_busy_cores_are_identical_apart_from_timings(tmp_path) -> None:
     episodes = []
-    for seed in (2, 5):
+    for seed in (0, 3):
         path = tmp_path / f"n6-s{seed}.json"
         generate(GeneratorOptions(n=6), seed).save(path)
         episodes.append((path, seed))
@@ -207,7 +207,8 @@ def test_an_episode_job_runs_with_its_budget_and_records_it(monkeypatch) -> None
     def fake_episode(scene, options):  # the episode itself is tested above
         seen.append(options.motion.motion)
         return SimpleNamespace(success=True, failure_reason=None, relocations=("o1",),
-                               execution_time_s=1.0, planning_time_s=0.1, disturbed=())
+                               execution_time_s=1.0, planning_time_s=0.1, disturbed=(),
+                               picks=2, picks_substituted=0, recovery_counts={})
 
     monkeypatch.setattr(episode, "run_episode", fake_episode)
     for budget in BUDGETS:

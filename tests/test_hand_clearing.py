@@ -177,16 +177,26 @@ def test_a_search_bounded_below_the_fewest_picks_finds_nothing() -> None:
 
 
 def test_a_target_the_hand_cannot_reach_is_retrieved_after_the_footprint_search_frees_it() -> None:
-    # n stands 5 mm to the right of t. The task layer finds t free (n blocks only the
+    # n stands 5 mm to the right of t. The paper's disc finds t free (n blocks only the
     # half-plane facing it); the fingers meet n in every direction the walls leave t, while n
     # can leave at a slant with t behind its fingertips. The recovery relocates n.
     scene = scene_of(("t", 0.20, 0.20), ("n", 0.28, 0.20))
     assert hand_clearing(scene, "t", max_picks=1) is None
-    result = run_episode(scene, EpisodeOptions(physics=False))
+    result = run_episode(scene, EpisodeOptions(physics=False, plan_hand="disc"))
     assert result.success, result.failure_reason
     assert result.initial_plan == () and result.relocations == ("n",)
     assert any(r.kind == "approach_blocked" and "relocating n first (footprint search)" in r.detail
                for r in result.recoveries)
+    assert result.picks_substituted == 1
+
+
+def test_a_task_layer_planning_for_the_real_hand_moves_the_neighbour_first_itself() -> None:
+    scene = scene_of(("t", 0.20, 0.20), ("n", 0.28, 0.20))
+    result = run_episode(scene, EpisodeOptions(physics=False, plan_hand="robot"))
+    assert result.success, result.failure_reason
+    assert result.initial_plan == ("n",) and result.relocations == ("n",)
+    assert result.picks_substituted == 0
+    assert not any(r.kind == "approach_blocked" for r in result.recoveries)
 
 
 def test_a_target_with_a_neighbour_behind_comes_out_in_physics_disturbing_nothing() -> None:

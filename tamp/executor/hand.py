@@ -26,7 +26,7 @@ __all__ = ["EPISODE_HAND", "HAND_KINDS", "PRESHAPED", "hand_for", "robot_hand"]
 #: The hand models a plan can be made for.
 HAND_KINDS = ("disc", "robot")
 #: The hand episodes plan for unless told (``tamp run``, ``tamp demo``, the episode benches).
-EPISODE_HAND = "disc"
+EPISODE_HAND = "robot"
 
 #: Half-angle (deg) of the cone of directions the executor searches for a pick whose fingers
 #: clear every neighbour: wider than the paper's 45 deg, since two side-by-side objects often
