@@ -115,3 +115,20 @@ def test_a_due_event_that_meets_the_world_of_its_time_is_a_conflict() -> None:
     move = Event("move", "o0", after_relocation=1, to=(0.1, 0.4))
     assert conflict(move, now) is None
     assert conflict(move, now.without(["o0"])) == "o0 is not on the shelf"
+
+
+def test_an_episode_skips_a_due_event_the_world_no_longer_allows_and_says_it_did_not_fire() -> None:
+    from tamp.executor.episode import EpisodeOptions, run_episode
+    from tamp.scenario import events_not_fired
+
+    scene = Scene.load(SCENARIOS[0].parents[1] / "default.json")
+    stays = next(o for o in reversed(scene.objects) if o.id != scene.target)
+    # o99 would appear right where `stays` stands once the first pick is done
+    appear = {"at_time_s": 1.0, "appear": {"id": "o99", "x": stays.x, "y": stays.y,
+                                           "radius": 0.03}}
+    episode = Scenario.from_dict({"scene": scene.to_dict(), "events": [appear]})
+    result = run_episode(episode, EpisodeOptions(physics=False))
+    assert len(result.steps) >= 2, "the event comes due before a later round"
+    assert stays.id not in result.relocations[:1], "still standing when the event is due"
+    assert result.events_applied == ()
+    assert [e.object_id for e in events_not_fired(episode, result.events_applied)] == ["o99"]
