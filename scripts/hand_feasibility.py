@@ -13,7 +13,11 @@ grasp may stop up to 3 cm short of the object's axis to clear a neighbour behind
 succeed with side grasps whatever the task layer chooses (the footprint is what the executor
 searches with; its 3D checks decide, and rarely find more).
 
-Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; about a second).
+The bound is printed for two hands side by side: the fixed 0.5 rad preshape
+(``--half-width`` and ``--max-backoff`` change it) and the fingers fitted to each object
+(``tamp.robots.hand``, what the executor uses).
+
+Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; a few seconds).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import argparse
 from dataclasses import replace
 
 from tamp.executor.clearing import hand_clearing
-from tamp.executor.hand import PRESHAPED
+from tamp.executor.hand import PRESHAPED, robot_hand
 from tamp.generator import GeneratorOptions, generate
 
 
@@ -40,25 +44,30 @@ def main() -> None:
     parser.add_argument("--max-relocations", type=int, default=11)
     parser.add_argument("--min-gap", type=float, default=0.0)
     args = parser.parse_args()
-    hand = replace(PRESHAPED, half_width=(args.half_width,), stop_short=args.max_backoff)
-    print(f"cone +-{args.half_angle} deg, walls {'off' if args.no_walls else 'on'}, finger "
+    hands = {"preshaped": replace(PRESHAPED, half_width=(args.half_width,),
+                                  stop_short=args.max_backoff),
+             "fitted": replace(robot_hand("jaco6"), stop_short=args.max_backoff)}
+    print(f"cone +-{args.half_angle} deg, walls {'off' if args.no_walls else 'on'}, preshaped "
           f"half-width {args.half_width:.3f} m, stop-short up to {args.max_backoff:.3f} m, "
-          f"min gap {args.min_gap:.3f} m, seeds 0-"
-          f"{args.seeds - 1}\n")
-    print("| N | instances | solvable by side grasps | fewest relocations, mean |")
-    print("|---|---|---|---|")
+          f"min gap {args.min_gap:.3f} m, seeds 0-{args.seeds - 1}\n")
+    print("| N | instances | " + " | ".join(f"solvable, {k} hand | fewest relocations, {k}"
+                                            for k in hands) + " |")
+    print("|---|---|" + "---|---|" * len(hands))
     for n in args.n:
-        found = []
-        for seed in range(args.seeds):
-            scene = generate(GeneratorOptions(n=n, min_gap=args.min_gap), seed)
-            picks = hand_clearing(scene, scene.target, half_angle_deg=args.half_angle,
-                                  walls=not args.no_walls, hand=hand,
-                                  max_picks=args.max_relocations + 1)
-            found.append(None if picks is None else len(picks) - 1)
-        ok = [k for k in found if k is not None]
-        mean = f"{sum(ok) / len(ok):.2f}" if ok else "-"
-        print(f"| {n} | {len(found)} | {len(ok)} ({100.0 * len(ok) / len(found):.0f} %) "
-              f"| {mean} |")
+        scenes = [generate(GeneratorOptions(n=n, min_gap=args.min_gap), seed)
+                  for seed in range(args.seeds)]
+        cells = []
+        for hand in hands.values():
+            found = []
+            for scene in scenes:
+                picks = hand_clearing(scene, scene.target, half_angle_deg=args.half_angle,
+                                      walls=not args.no_walls, hand=hand,
+                                      max_picks=args.max_relocations + 1)
+                found.append(None if picks is None else len(picks) - 1)
+            ok = [k for k in found if k is not None]
+            mean = f"{sum(ok) / len(ok):.2f}" if ok else "-"
+            cells += [f"{len(ok)} ({100.0 * len(ok) / len(found):.0f} %)", mean]
+        print(f"| {n} | {len(scenes)} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
