@@ -4,8 +4,10 @@
 Per method and N, over seeded scenes of the paper's distribution
 (``tamp.generator.generate(GeneratorOptions(n=N), seed)``), prints a Markdown table of:
 success rate, disturbed objects (total over the episodes), mean (std) relocations and
-execution time (simulated robot time, successful episodes), and the median planning wall time
-per episode. Failure reasons are listed below the table.
+execution time (simulated robot time, successful episodes), the median planning wall time
+per episode, and who chose the moves: the picks made per episode (mean) and the share the
+executor substituted for the task layer's first pick. Failure reasons are listed below the
+table.
 
 Each episode runs in its own worker process (``tamp.bench.runner``, the engine of
 ``tamp bench``): OMPL's RNG is process-wide and can be seeded only once, so this is the only
@@ -49,8 +51,9 @@ def _mean_std(values: list[float]) -> str:
 def table(records: list[dict[str, Any]], mode: str) -> list[str]:
     rows = [f"Mode: {mode}", "",
             "| N | method | episodes | success | disturbed | relocations mean (std) "
-            "| execution time s mean (std) | median planning wall s |",
-            "|---|---|---|---|---|---|---|---|"]
+            "| execution time s mean (std) | median planning wall s | picks per episode "
+            "| picks substituted |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["n"], r["method"]) for r in records})
     for n, method in keys:
         group = [r for r in records if r["n"] == n and r["method"] == method]
@@ -59,12 +62,17 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
         # has no disturbance or planning time; it still counts as a failed episode
         planning = [r["planning_time_s"] for r in group if r["planning_time_s"] is not None]
         median = f"{statistics.median(planning):.2f}" if planning else "-"
+        counted = [r for r in group if isinstance(r.get("picks"), int)]
+        picks = sum(r["picks"] for r in counted)
+        substituted = (f"{100.0 * sum(r['picks_substituted'] for r in counted) / picks:.0f} %"
+                       if picks else "-")
+        per_episode = f"{picks / len(counted):.2f}" if counted else "-"
         rows.append(
             f"| {n} | {method} | {len(group)} | {100.0 * len(ok) / len(group):.0f} % "
             f"| {sum(r['disturbed'] or 0 for r in group)} "
             f"| {_mean_std([r['relocations'] for r in ok])} "
             f"| {_mean_std([r['execution_time_s'] for r in ok])} "
-            f"| {median} |")
+            f"| {median} | {per_episode} | {substituted} |")
     failures = [r for r in records if not r["success"]]
     if failures:
         rows += ["", "Failures:"]
