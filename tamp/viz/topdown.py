@@ -229,7 +229,7 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
         Patch(facecolor=TARGET_COLOUR, label=f"target {scene.target}"),
         Patch(facecolor=OBSTACLE_COLOUR, label="obstacle"),
         Line2D([], [], color=OBSTACLE_COLOUR, linestyle="--", linewidth=0.8,
-               label="C-space disc"),
+               label="C-space disc" if layout.hand.is_disc else "C-space disc (hand, far)"),
         Line2D([], [], color="0.35", linestyle="-.", linewidth=0.9, label="cone edge"),
     ]
     if direction is not None:
@@ -305,7 +305,7 @@ def sector_counts(scene: Scene, sector_deg: float = 1.0, hand: HandModel = DISC
         The hand whose blocking intervals are counted.
     """
     layout = Layout.from_scene(scene, hand)
-    half = scene.robot.approach_half_angle_deg
+    half = math.degrees(layout.half_angle)  # the robot's hand plans in the arm's wider cone
     edges = np.linspace(-half, half, math.ceil(2.0 * half / sector_deg) + 1)
     lo, hi = edges[:-1], edges[1:]
     _, beta, gamma, _ = obstacle_intervals(layout, layout.target, layout.all_present())
@@ -355,7 +355,7 @@ def _draw_histogram(ax: Axes, scene: Scene, layout: Layout, decision: Decision |
         ax.axvline(math.degrees(direction.theta), color=TARGET_COLOUR,
                    linestyle="-" if direction.solid else "--", linewidth=1.5,
                    label=direction.label)
-    half = scene.robot.approach_half_angle_deg
+    half = math.degrees(layout.half_angle)
     ax.set_xlim(-half, half)
     ax.set_ylim(0.0, cap * 1.08)
     ax.set_xlabel("direction from the target (deg): 0 = to the base, - = robot's left")
