@@ -13,9 +13,11 @@ grasp may stop up to 3 cm short of the object's axis to clear a neighbour behind
 succeed with side grasps whatever the task layer chooses (the footprint is what the executor
 searches with; its 3D checks decide, and rarely find more).
 
-The bound is printed for two hands side by side: the fixed 0.5 rad preshape
-(``--half-width`` and ``--max-backoff`` change it) and the fingers fitted to each object
-(``tamp.robots.hand``, what the executor uses).
+The bound is printed for three hands side by side: the fixed 0.5 rad preshape
+(``--half-width`` and ``--max-backoff`` change it), the fingers fitted to each object
+(``tamp.robots.hand``) with straight pull-outs only, and the fitted fingers with the
+slide-and-pull as well (``tamp.task.slide``: where a side wall closes a straight pull, slide,
+turn and pull out; what the executor uses).
 
 Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; a few seconds).
 """
@@ -44,9 +46,11 @@ def main() -> None:
     parser.add_argument("--max-relocations", type=int, default=11)
     parser.add_argument("--min-gap", type=float, default=0.0)
     args = parser.parse_args()
+    fitted = replace(robot_hand("jaco6"), stop_short=args.max_backoff)
     hands = {"preshaped": replace(PRESHAPED, half_width=(args.half_width,),
                                   stop_short=args.max_backoff),
-             "fitted": replace(robot_hand("jaco6"), stop_short=args.max_backoff)}
+             "fitted": replace(fitted, slide=False),
+             "fitted + slide": fitted}
     print(f"cone +-{args.half_angle} deg, walls {'off' if args.no_walls else 'on'}, preshaped "
           f"half-width {args.half_width:.3f} m, stop-short up to {args.max_backoff:.3f} m, "
           f"min gap {args.min_gap:.3f} m, seeds 0-{args.seeds - 1}\n")

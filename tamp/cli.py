@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import json
 import logging
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -247,6 +248,8 @@ def _plan_table(label: str, result: Any) -> str:
     for k, d in enumerate(result.decisions, 1):
         lines.append(f"  {k:>3}  {d.object:<10} {d.approach_deg:8.1f}° {d.theta_deg:7.1f}°  "
                      f"{d.parent or '-':<8} {','.join(d.blockers) or '-'}"
+                     + (f"  (slide {d.slide.distance * 100:.0f} cm, then out along "
+                        f"{math.degrees(d.slide.exit_phi) % 360:.1f}°)" if d.slide else "")
                      + (f"  ({d.note})" if d.note else ""))
     lines.append(f"  relocations: {len(result.relocations)}")
     return "\n".join(lines)
@@ -290,7 +293,9 @@ def _step_lines(k: int, step: Any) -> str:
     """A step as printed the moment it is done: one line, then one per recovery."""
     what = "target" if step.is_target else f"-> {step.placed_in} " \
         f"({step.placed_at[0]:.2f}, {step.placed_at[1]:.2f})"
-    lines = [f"  step {k}: {step.kind} {step.object:<6} along {step.approach_deg:6.1f} deg  "
+    how = "" if step.slide is None else (f", slide {step.slide.distance * 100:.0f} cm then "
+                                         f"{math.degrees(step.slide.exit_phi) % 360:.1f} deg")
+    lines = [f"  step {k}: {step.kind} {step.object:<6} along {step.approach_deg:6.1f} deg{how}  "
              f"{what:<22} {step.duration_s:6.1f} s robot, {step.plan_time_s:5.2f} s planning"
              + (f"  (the plan's first pick was {step.planned_object})" if step.substituted
                 else "")]

@@ -13,7 +13,7 @@ import pytest
 from tamp.executor.checkers import near_neighbours
 from tamp.executor.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
 from tamp.executor.episode import EpisodeOptions, run_episode
-from tamp.executor.hand import PRESHAPED
+from tamp.executor.hand import PRESHAPED, robot_hand
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
@@ -192,11 +192,14 @@ def test_a_target_the_hand_cannot_reach_is_retrieved_after_the_footprint_search_
 
 def test_a_task_layer_planning_for_the_real_hand_moves_the_neighbour_first_itself() -> None:
     scene = scene_of(("t", 0.20, 0.20), ("n", 0.28, 0.20))
-    result = run_episode(scene, EpisodeOptions(physics=False, plan_hand="robot"))
+    straight_only = replace(robot_hand("jaco6"), slide=False)
+    result = run_episode(scene, EpisodeOptions(physics=False, plan_hand="robot",
+                                               hand=straight_only))
     assert result.success, result.failure_reason
     assert result.initial_plan == ("n",) and result.relocations == ("n",)
     assert result.picks_substituted == 0
     assert not any(r.kind == "approach_blocked" for r in result.recoveries)
+
 
 
 def test_a_target_with_a_neighbour_behind_comes_out_in_physics_disturbing_nothing() -> None:

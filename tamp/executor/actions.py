@@ -21,6 +21,7 @@ from typing import Protocol
 from tamp.core.segment import Segment
 from tamp.executor.placement import PutDownSite
 from tamp.task.plan import Decision
+from tamp.task.slide import Slide
 
 __all__ = [
     "ActionKind",
@@ -193,11 +194,15 @@ class PickAction:
     sites : Iterable[PutDownSite] | None
         Where an obstacle may be put down, best first (iterated afresh by each plan);
         ``None`` for the target, which is delivered home.
+    slide : Slide | None
+        Leave by a slide-and-pull (:mod:`tamp.task.slide`): slide along ``phi``, turn, pull
+        out along ``slide.exit_phi``. ``None``: straight out along ``phi``.
     """
 
     decision: Decision
     phi: float
     sites: Iterable[PutDownSite] | None = None
+    slide: Slide | None = None
 
     kind = ActionKind.PICK
 

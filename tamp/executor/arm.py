@@ -14,6 +14,7 @@ run inside :meth:`World.preserved` by their callers; they never touch the execut
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -185,7 +186,17 @@ class Arm:
         (Trajectory, ndarray) or None
             The timed move and the arm configuration at its end.
         """
-        poses = cartesian_waypoints(start, end, CARTESIAN_STEP)
+        return self.through((start, end), q_start, checker, held, detour=detour)
+
+    def through(self, key_poses: Sequence[np.ndarray], q_start: np.ndarray,
+                checker: CollisionChecker, held: HeldObject | None = None, *,
+                detour: bool = True) -> tuple[Trajectory, np.ndarray] | None:
+        """:meth:`line` through several key poses: straight Cartesian moves joined end to end,
+        one timed trajectory (a slide-and-pull's slide, turn and pull)."""
+        poses = [np.asarray(key_poses[0], dtype=float)]
+        for a, b in zip(key_poses, key_poses[1:], strict=False):
+            poses += cartesian_waypoints(a, b, CARTESIAN_STEP)[1:]
+        end = poses[-1]
         path = solve_ik_path(self.world, poses, q_start, checker, held=held,
                              max_joint_step=MAX_JOINT_STEP, options=self.settings.ik)
         if path is not None:

@@ -5,8 +5,9 @@ When the 3D checks find the hand blocked at an object, relocating the object in 
 enough if that one is hand-blocked in turn, often by the very object it blocks (two neighbours
 side by side). :func:`hand_clearing` searches breadth-first over removal sets for the fewest
 picks, each with a direction of the search cone where the footprint meets no remaining object
-and the corridor leaves between the side walls, that end with the object itself. Its first pick
-is the one to make now; after it the episode observes and replans as always.
+and the corridor leaves between the side walls, that end with the object itself. With a hand
+that slides, each object's free slide-and-pulls (:mod:`tamp.task.slide`) count as ways out too.
+Its first pick is the one to make now; after it the episode observes and replans as always.
 
 The footprint is conservative and knows no IK: the 3D checks still decide every pick.
 """
@@ -22,8 +23,9 @@ import numpy as np
 
 from tamp.executor.hand import PRESHAPED
 from tamp.scene import Scene
-from tamp.task.geometry import leaves_between_walls, wrap
+from tamp.task.geometry import Layout, leaves_between_walls, wrap
 from tamp.task.hand import HandModel, needed_backoff
+from tamp.task.slide import Slide, slide_table
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
 
@@ -41,11 +43,14 @@ class HandPick:
     object : str
     phi : float
         World pull-out direction (rad) where the footprint is clear, the one nearest the
-        direction to the robot base.
+        direction to the robot base (straight ones before slides).
+    slide : Slide | None
+        The slide-and-pull ``phi`` is the first leg of; ``None`` for a straight pull-out.
     """
 
     object: str
     phi: float
+    slide: Slide | None = None
 
 
 @dataclass(frozen=True)
@@ -54,13 +59,15 @@ class _Table:
 
     phis: tuple[np.ndarray, ...]  # (D_i,) rad, nearest the direction to the base first
     hits: tuple[np.ndarray, ...]  # (N, D_i) bool, row j: object j hits i's hand (row i False)
+    slides: tuple[tuple[Slide | None, ...], ...]  # (D_i,) per direction
 
 
 def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
            excluded: Mapping[str, Sequence[float]]) -> _Table:
     base_x, base_y = scene.robot.base
     offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
-    phis, hits = [], []
+    phis, hits, slides = [], [], []
+    layout = Layout.from_scene(scene, hand) if hand.slide else None
     for i, obj in enumerate(scene.objects):
         phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
         avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
@@ -76,15 +83,27 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
         if candidates.size:
             hit = needed_backoff(scene, obj.id, candidates, hand) > hand.stop_short
             row[np.arange(len(scene.objects)) != i] = hit
+        ways: tuple[Slide | None, ...] = (None,) * candidates.size
+        if layout is not None:
+            table = slide_table(layout, i)
+            kept = np.ones(len(table.slides), dtype=bool)
+            if avoid.size:
+                near = np.abs(wrap(table.phis[:, None] - avoid[None, :])) < EXCLUDED_HALF_WIDTH
+                kept = ~near.any(axis=1)
+            candidates = np.concatenate([candidates, table.phis[kept]])
+            row = np.concatenate([row, table.blocked[kept].T], axis=1)
+            ways += tuple(s for s, k in zip(table.slides, kept.tolist(), strict=True) if k)
         phis.append(candidates)
         hits.append(row)
-    return _Table(tuple(phis), tuple(hits))
+        slides.append(ways)
+    return _Table(tuple(phis), tuple(hits), tuple(slides))
 
 
-def _clear_direction(table: _Table, i: int, present: np.ndarray) -> float | None:
+def _clear_direction(table: _Table, i: int, present: np.ndarray
+                     ) -> tuple[float, Slide | None] | None:
     clear = ~table.hits[i][present].any(axis=0)
     k = int(np.argmax(clear)) if clear.size else 0
-    return float(table.phis[i][k]) if clear.size and clear[k] else None
+    return (float(table.phis[i][k]), table.slides[i][k]) if clear.size and clear[k] else None
 
 
 def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
@@ -128,9 +147,9 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
     queue = deque([(start, 0)])
     while queue:
         present, depth = queue.popleft()
-        phi = _clear_direction(table, target, present)
-        if phi is not None:
-            picks = [HandPick(object_id, phi)]
+        way = _clear_direction(table, target, present)
+        if way is not None:
+            picks = [HandPick(object_id, *way)]
             key = present.tobytes()
             while parent[key] is not None:
                 key, pick = parent[key]
@@ -146,10 +165,10 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
             key = after.tobytes()
             if key in parent:
                 continue
-            phi = _clear_direction(table, int(j), present)
-            if phi is None:
+            way = _clear_direction(table, int(j), present)
+            if way is None:
                 continue
-            parent[key] = (present.tobytes(), HandPick(ids[j], phi))
+            parent[key] = (present.tobytes(), HandPick(ids[j], *way))
             if len(parent) > max_states:
                 return None
             queue.append((after, depth + 1))

@@ -280,7 +280,8 @@ class _Episode:
             placed_at=None if site is None else site.xy,
             placed_in=None if site is None else ("shelf" if site.in_shelf else "staging"),
             recoveries=tuple(policy.recoveries),
-            planned_object=plan.decisions[0].object if plan.decisions else None)
+            planned_object=plan.decisions[0].object if plan.decisions else None,
+            slide=action.slide)
         self.steps.append(step)
         _log.info("step %d: %s along %.1f deg (%.1f s)", len(self.steps), step.object,
                   step.approach_deg, step.duration_s)

@@ -62,7 +62,7 @@ def _fitted(model: str) -> HandModel:
     from tamp.robots import get_robot
     from tamp.robots.hand import hand_model
 
-    return replace(hand_model(get_robot(model)), cone_deg=SEARCH_CONE_DEG)
+    return replace(hand_model(get_robot(model)), cone_deg=SEARCH_CONE_DEG, slide=True)
 
 
 def hand_for(kind: str, model: str) -> HandModel:

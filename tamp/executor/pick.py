@@ -6,7 +6,10 @@ A pick of object o along world direction phi is, from the current arm configurat
    :func:`tamp.robots.hand.fitted_opening`; the named preshape without a ``finger_fit``);
 2. *approach*: a straight Cartesian line into the grasp (the hand may touch o, nothing else);
 3. close the fingers and attach o;
-4. *lift* o straight up by the grasp's lift, then *retreat* straight along phi out of the shelf;
+4. *lift* o straight up by the grasp's lift, then *retreat* straight along phi out of the shelf,
+   or, for a slide-and-pull (:mod:`tamp.task.slide`), slide along phi, turn about o's axis and
+   leave straight along the slide's exit (one Cartesian move through
+   :func:`~tamp.motion.grasps.slide_poses`);
 5. the target is delivered home; an obstacle is put down at the first site of the action's
    sites that works (:mod:`tamp.executor.put_down`).
 
@@ -36,11 +39,12 @@ from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
 from tamp.executor.checkers import Checkers, near_neighbours
 from tamp.executor.hand import PRESHAPED
 from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
-from tamp.motion.grasps import cartesian_waypoints, grasp_poses
+from tamp.motion.grasps import cartesian_waypoints, grasp_poses, slide_poses
 from tamp.robots.hand import fingertip_points, footprint
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
 from tamp.task.hand import HandModel, grasp_backoff
+from tamp.task.slide import Slide
 
 __all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner"]
 
@@ -127,7 +131,8 @@ class PickPlanner:
         checkers = self._checkers_for(obj.id)
         if self.faults.take("ik"):
             return PlanFailure(Stage.IK, obj.id, f"injected IK failure for {obj.id}")
-        picked = self._pick(obj, action.phi, checkers, self.faults.take("planner"))
+        picked = self._pick(obj, action.phi, checkers, self.faults.take("planner"),
+                            action.slide)
         if isinstance(picked, PlanFailure):
             return picked
         pick, poses = picked
@@ -157,15 +162,16 @@ class PickPlanner:
         return ActionPlan(action, pick.segments + rest.segments, pick.planner, site, recoveries)
 
     # ----------------------------------------------------------------- the grasp
-    def _closable_grasp(self, obj: SceneObject, phi: float, q_start, checkers: Checkers
-                        ) -> tuple[GraspPoses, GraspIK | None]:
+    def _closable_grasp(self, obj: SceneObject, phi: float, q_start, checkers: Checkers,
+                        slide: Slide | None = None) -> tuple[GraspPoses, GraspIK | None]:
         """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
 
         The grasp stops short of the object's axis as far as the fingertips need to pass in
         front of the neighbours behind it (:func:`~tamp.task.hand.grasp_backoff`). It is
         solved with the hand preshaped; closing moves the fingertips, which near the back wall
         can then touch it. Then the grasp is taken a little further from the wall (more
-        backoff), up to :data:`BACK_CLEARANCE_STEPS`.
+        backoff), up to :data:`BACK_CLEARANCE_STEPS`. For a slide-and-pull the retreat pose
+        whose IK is verified is the slide's exit.
         """
         arm, scene = self.arm, self._scene
         settings = arm.settings
@@ -183,6 +189,11 @@ class PickPlanner:
                             max_backoff=settings.grasp.max_backoff + extra, fingertips=tips)
             poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp,
                                 min_backoff=min_backoff)
+            if slide is not None:
+                exit_pose = slide_poses(poses, obj.radius, slide.distance, slide.exit_phi,
+                                        grasp)[-1]
+                exit_pose.flags.writeable = False
+                poses = replace(poses, retreat=exit_pose)
             ik = solve_grasp_ik(arm.world, poses, obj.id, approach_checker=checkers.free,
                                 grasp_checker=checkers.touching,
                                 retreat_checker=checkers.holding, rng=arm.rng,
@@ -225,9 +236,33 @@ class PickPlanner:
                 hits |= self.arm.objects_met(checker.colliding(ik.q))
         return tuple(sorted(hits - {object_id}))
 
+    def _retreat(self, poses: GraspPoses, lifted, q_lifted, held: HeldObject,
+                 checkers: Checkers, slide: Slide | None):
+        """The move out of the shelf from the lifted grasp: straight along the grasp's phi, or
+        a slide-and-pull. The slide leaves the touching neighbours (``pulling`` lets the held
+        object be near them) and must stay straight to keep moving away from them; the turn
+        and the pull then keep the margin from everything (``holding``)."""
+        arm = self.arm
+        if slide is None:
+            line = arm.line(lifted, poses.retreat, q_lifted, checkers.pulling, held)
+            return None if line is None else ((Segment(SegmentKind.MOVE, "retreat", line[0]),),
+                                              line[1])
+        radius = self._scene.object(held.object_id).radius
+        keys = slide_poses(poses, radius, slide.distance, slide.exit_phi, arm.settings.grasp)
+        first = arm.line(keys[0], keys[1], q_lifted, checkers.pulling, held, detour=False)
+        if first is None:
+            return None
+        rest = arm.through(keys[1:], first[1], checkers.holding, held)
+        if rest is None:
+            return None
+        return ((Segment(SegmentKind.MOVE, "slide", first[0]),
+                 Segment(SegmentKind.MOVE, "turn-and-pull", rest[0])), rest[1])
+
     def _pick(self, obj: SceneObject, phi: float, checkers: Checkers,
-              inject_planner_failure: bool) -> tuple[Motions, GraspPoses] | PlanFailure:
-        """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along phi."""
+              inject_planner_failure: bool, slide: Slide | None = None
+              ) -> tuple[Motions, GraspPoses] | PlanFailure:
+        """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along phi
+        (or sliding along it, then out along ``slide.exit_phi``)."""
         arm, scene = self.arm, self._scene
         world = arm.world
         q_start = world.arm_q()
@@ -239,7 +274,7 @@ class PickPlanner:
                                f"{math.degrees(phi) % 360:.1f} deg would close on "
                                f"{', '.join(closing)}")
         with world.preserved():
-            poses, ik = self._closable_grasp(obj, phi, q_start, checkers)
+            poses, ik = self._closable_grasp(obj, phi, q_start, checkers, slide)
             held = HeldObject(obj.id, poses.grasp_from_object)
             if ik is None:
                 blocking = self._objects_in_the_way(poses, obj.id, q_start, checkers)
@@ -262,10 +297,14 @@ class PickPlanner:
             lifted = poses.grasp.copy()
             lifted[2, 3] = poses.retreat[2, 3]
             lift = arm.line(poses.grasp, lifted, approach[1], checkers.pulling_lift, held)
-            retreat = None if lift is None else arm.line(lifted, poses.retreat, lift[1],
-                                                         checkers.pulling, held)
+            retreat = None if lift is None else self._retreat(poses, lifted, lift[1], held,
+                                                              checkers, slide)
             if lift is None or retreat is None:
-                return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth retreat for {obj.id}")
+                how = "" if slide is None else (f" (slide {slide.distance * 100:.0f} cm, out "
+                                                f"along {math.degrees(slide.exit_phi) % 360:.1f}"
+                                                " deg)")
+                return PlanFailure(Stage.CARTESIAN, obj.id,
+                                   f"no smooth retreat for {obj.id}{how}")
             query = arm.joint_motion(q_start, ik.pre_grasp.q, checkers.free, None,
                                      inject_failure=inject_planner_failure)
             transit = query.result
@@ -280,7 +319,7 @@ class PickPlanner:
             Segment(SegmentKind.CLOSE, "grasp", object_id=obj.id,
                     grasp_from_object=poses.grasp_from_object),
             Segment(SegmentKind.MOVE, "lift", lift[0]),
-            Segment(SegmentKind.MOVE, "retreat", retreat[0]),
+            *retreat[0],
         )
         retried = (query.retried_after,) if query.retried_after else ()
         return Motions(segments, retreat[1], transit.planner, retried), poses

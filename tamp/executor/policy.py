@@ -52,9 +52,17 @@ from tamp.executor.clearing import hand_clearing
 from tamp.executor.hand import PRESHAPED
 from tamp.executor.placement import PutDownSites
 from tamp.scene import Scene
-from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, to_world_deg, wrap
+from tamp.task.geometry import (
+    Layout,
+    free_intervals,
+    is_accessible,
+    leaves_between_walls,
+    to_world_deg,
+    wrap,
+)
 from tamp.task.hand import HandModel, hand_hits_along
 from tamp.task.plan import Decision, Plan
+from tamp.task.slide import Slide, slide_table
 
 __all__ = ["Directions", "History", "PolicyOptions", "RoundPolicy", "candidates", "directions"]
 
@@ -119,17 +127,23 @@ class Directions:
     hand_blockers : tuple[str, ...]
         When no direction clears the hand's footprint: the objects in its way along the
         direction with the fewest of them (nearest the planned one). Empty otherwise.
+    slides : tuple[Slide | None, ...]
+        Per direction, the slide-and-pull it is the first leg of, or ``None`` for a straight
+        pull-out (empty: all straight).
     """
 
     phis: tuple[float, ...]
     hand_blockers: tuple[str, ...] = ()
+    slides: tuple[Slide | None, ...] = ()
+
+    def slide(self, k: int) -> Slide | None:
+        return self.slides[k] if self.slides else None
 
 
 def candidates(layout: Layout, decisions: Sequence[Decision]) -> list[Decision]:
     """The plan's picks that are accessible now (the exact test), in plan order."""
     present = layout.all_present()
-    return [d for d in decisions
-            if free_intervals(layout, layout.index(d.object), present).shape[0]]
+    return [d for d in decisions if is_accessible(layout, layout.index(d.object), present)]
 
 
 def directions(scene: Scene, layout: Layout, decision: Decision,
@@ -141,7 +155,9 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
     (:mod:`tamp.executor.hand`) meets no other object come first, those inside the task
     layer's free interval before the others, nearest the planned direction first, at least
     ``direction_step_deg`` apart, at most ``max_directions`` (``max_blocked_directions`` when
-    no direction is clear).
+    no direction is clear). With a layout whose hand slides, the free slide-and-pulls
+    (:mod:`tamp.task.slide`, the shortest per direction) join the footprint-clear ones after
+    the straight ones; a planned slide comes first.
     """
     i = layout.index(decision.object)
     phi0 = float(layout.phi0[i])
@@ -161,31 +177,57 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
     if abs(planned) <= half + 1e-9:
         keys.append((False, 0.0, planned))
         phis.append(float(wrap(phi0 + planned)))
-    grid = [((len(hits), *key), phi, hits) for key, phi, hits
-            in zip(keys, phis, hand_hits_along(scene, decision.object, phis, options.hand),
-                   strict=True)]
+    hits_along = hand_hits_along(scene, decision.object, phis, options.hand)
+    grid: list[tuple[tuple, float, tuple[str, ...], Slide | None]] = [
+        ((len(hits), 0 if inside_first else 1, *key[1:]), phi, hits, None)
+        for key, phi, hits, inside_first in zip(keys, phis, hits_along,
+                                                [not k[0] for k in keys], strict=True)]
+    grid += [((0, 0 if slide == decision.slide else 2, abs(theta - planned), theta), phi, (),
+              slide) for theta, phi, slide in _free_slides(layout, i)]
     grid.sort(key=lambda g: g[0])
     if not grid:
         return Directions(())
     step = math.radians(options.direction_step_deg)
-    chosen: list[tuple[float, float]] = []
-    for key, phi, hits in grid:
+    chosen: list[tuple[float, float, Slide | None]] = []
+    for key, phi, hits, slide in grid:
         if hits and not grid[0][2] and chosen:
             break
         theta = key[3]
-        if all(abs(theta - t) >= step - 1e-9 for t, _ in chosen):
-            chosen.append((theta, phi))
+        if all(abs(theta - t) >= step - 1e-9 for t, _, _ in chosen):
+            chosen.append((theta, phi, slide))
         if len(chosen) >= options.max_directions:
             break
     blockers = grid[0][2]
     if blockers:
         chosen = chosen[:options.max_blocked_directions]
-    return Directions(tuple(phi for _, phi in chosen), blockers)
+    slides = tuple(slide for _, _, slide in chosen)
+    return Directions(tuple(phi for _, phi, _ in chosen), blockers,
+                      slides if any(slides) else ())
+
+
+def _free_slides(layout: Layout, i: int) -> list[tuple[float, float, Slide]]:
+    """(theta, phi, slide) of object i's free slide-and-pulls, the shortest per direction."""
+    if not layout.hand.slide:
+        return []
+    table = slide_table(layout, i)
+    if table.empty:
+        return []
+    present = layout.all_present()
+    free = ~(table.blocked & present[None, :]).any(axis=1)
+    out, seen = [], set()
+    for k in np.flatnonzero(free).tolist():
+        phi = float(table.phis[k])
+        theta = round(float(wrap(phi - layout.phi0[i])), 9)
+        if theta not in seen:
+            seen.add(theta)
+            out.append((theta, float(wrap(phi)), table.slides[k]))
+    return out
 
 
 def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
-                   note: str) -> Decision:
-    """A pick the policy adds: object i along ``theta`` (approach frame, rad).
+                   note: str, slide: Slide | None = None) -> Decision:
+    """A pick the policy adds: object i along ``theta`` (approach frame, rad), straight or as
+    the first leg of ``slide``.
 
     Unlike the task layer's picks it may lie outside the free intervals ``free`` (the hand's
     footprint chose it); the 3D checks decide.
@@ -193,7 +235,7 @@ def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
     return Decision(object=layout.ids[i], approach_deg=to_world_deg(layout, i, theta),
                     theta_deg=math.degrees(theta),
                     free_deg=tuple((math.degrees(a), math.degrees(b)) for a, b in free.tolist()),
-                    note=note)
+                    note=note, slide=slide)
 
 
 class RoundPolicy:
@@ -288,11 +330,12 @@ class RoundPolicy:
     def _action(self, phi: float) -> PickAction:
         decision = self._decision
         assert decision is not None
+        slide = self._directions.slide(self._k)
         if decision.object == self.scene.target:
-            return PickAction(decision, phi)
+            return PickAction(decision, phi, slide=slide)
         sites = PutDownSites(self.scene, decision.object, self.history.free_slots,
                              self.method, self.options.shelf_spots, self.options.hand)
-        return PickAction(decision, phi, sites)
+        return PickAction(decision, phi, sites, slide=slide)
 
     def _next_decision(self) -> PickAction | None:
         while self.queue:
@@ -360,7 +403,8 @@ class RoundPolicy:
             return None  # put down inside the shelf already: moving it again would loop
         i = layout.index(picks[0].object)
         return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
-                              free_intervals(layout, i, layout.all_present()), HAND_CLEARING)
+                              free_intervals(layout, i, layout.all_present()), HAND_CLEARING,
+                              picks[0].slide)
 
     def _blocker_pick(self, blocking: tuple[str, ...]) -> Decision | None:
         """The pick that clears the way for a hand blocked by ``blocking``.

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from tamp.executor.actions import ActionKind, EpisodeFailure, Recovery, RecoveryKind
+from tamp.task.slide import Slide
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,9 @@ class Step:
     recoveries : tuple[Recovery, ...]
     planned_object : str | None
         The task layer's first pick in the plan this step was chosen from.
+    slide : Slide | None
+        The slide-and-pull the object left by (:mod:`tamp.task.slide`); ``None`` for a
+        straight pull-out along ``approach_deg``.
     """
 
     kind: ActionKind
@@ -50,6 +55,7 @@ class Step:
     placed_in: str | None = None
     recoveries: tuple[Recovery, ...] = ()
     planned_object: str | None = None
+    slide: Slide | None = None
 
     @property
     def substituted(self) -> bool:
@@ -113,6 +119,11 @@ class EpisodeResult:
         return sum(s.substituted for s in self.steps)
 
     @property
+    def slides(self) -> int:
+        """Picks whose object left by a slide-and-pull."""
+        return sum(s.slide is not None for s in self.steps)
+
+    @property
     def recovery_counts(self) -> dict[str, int]:
         """Recoveries per kind, every kind listed (zero included), in the enum's order."""
         counts = Counter(r.kind for r in self.recoveries)
@@ -132,6 +143,7 @@ class EpisodeResult:
             "failure": None if self.failure is None else self.failure.to_json_dict(),
             "picks": self.picks,
             "picks_substituted": self.picks_substituted,
+            "slides": self.slides,
             "recoveries": self.recovery_counts,
             "relocations": list(self.relocations),
             "initial_plan": list(self.initial_plan),
@@ -149,7 +161,15 @@ class EpisodeResult:
                  "plan_time_s": round(s.plan_time_s, 4), "duration_s": round(s.duration_s, 3),
                  "placed_at": None if s.placed_at is None else [round(v, 4) for v in s.placed_at],
                  "placed_in": s.placed_in,
+                 "slide": _slide_record(s.slide),
                  "recoveries": [r.to_json_dict() for r in s.recoveries]}
                 for s in self.steps
             ],
         }
+
+
+def _slide_record(slide: Slide | None) -> dict[str, float] | None:
+    if slide is None:
+        return None
+    return {"distance_m": round(slide.distance, 4),
+            "exit_deg": round(math.degrees(slide.exit_phi) % 360.0, 3)}

@@ -47,8 +47,11 @@ from numpy.typing import ArrayLike, NDArray
 from tamp.core.grasp import GraspPoses
 from tamp.scene import Scene
 
-__all__ = ["GraspOptions", "cartesian_waypoints", "grasp_poses",
+__all__ = ["GraspOptions", "cartesian_waypoints", "grasp_poses", "slide_poses",
            "world_from_grasp_frame"]
+
+#: Largest turn between two key poses of a slide-and-pull's turn (rad).
+TURN_STEP = math.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -179,6 +182,51 @@ def grasp_poses(centre_xy: ArrayLike, radius: float, height: float, phi: float,
     return GraspPoses(pre_grasp=_readonly(pre), grasp=_readonly(grasp),
                       retreat=_readonly(retreat), phi=float(phi),
                       world_from_object=_readonly(world_from_object), backoff=float(backoff))
+
+
+def slide_poses(poses: GraspPoses, radius: float, distance: float, exit_phi: float,
+                options: GraspOptions | None = None) -> list[NDArray[np.float64]]:
+    """Key grasp-frame poses of a slide-and-pull from the grasp ``poses`` (4x4 each, m).
+
+    The held object is lifted by ``options.lift``, slides ``distance`` along the grasp's
+    pull-out direction, turns about its own vertical axis to ``exit_phi`` (world, rad), in
+    steps of at most :data:`TURN_STEP`, and leaves straight along ``exit_phi`` until its
+    footprint ends ``options.clearance`` in front of the shelf front (y = 0), as a straight
+    retreat does (:mod:`tamp.task.slide` for the planar test).
+
+    Returns
+    -------
+    list of ndarray, shape (4, 4)
+        ``[lifted grasp, slide end, turn poses..., exit]``: consecutive poses are joined by
+        straight Cartesian moves (:func:`cartesian_waypoints`).
+    """
+    options = options if options is not None else GraspOptions()
+    lift = np.array([0.0, 0.0, options.lift])
+    u = poses.pull_out_direction
+    lifted = np.array(poses.grasp, dtype=float)
+    lifted[:3, 3] += lift
+    object_from_grasp = np.linalg.inv(poses.grasp_from_object)
+    world_from_object = np.array(poses.world_from_object, dtype=float)
+    world_from_object[:3, 3] += distance * u + lift
+    turn = (exit_phi - poses.phi + math.pi) % (2.0 * math.pi) - math.pi
+    steps = max(1, math.ceil(abs(turn) / TURN_STEP - 1e-9))
+    keys = [lifted]
+    for k in range(steps + 1):
+        angle = turn * k / steps
+        c, s_ = math.cos(angle), math.sin(angle)
+        turned = world_from_object.copy()
+        turned[:3, :3] = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) \
+            @ poses.world_from_object[:3, :3]
+        keys.append(turned @ object_from_grasp)
+    u_exit = np.array([math.cos(exit_phi), math.sin(exit_phi), 0.0])
+    if u_exit[1] >= -1e-9:
+        raise ValueError(f"exit direction {math.degrees(exit_phi):.1f} deg does not leave the "
+                         "shelf")
+    travel = (world_from_object[1, 3] + radius + options.clearance) / -u_exit[1]
+    out = keys[-1].copy()
+    out[:3, 3] += max(travel, 0.0) * u_exit
+    keys.append(out)
+    return keys
 
 
 def _rotation_log(rotation: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -35,6 +35,7 @@ import numpy as np
 
 from tamp.scene import Scene
 from tamp.task.hand import DISC, HandModel, hand_half_angles
+from tamp.task.slide import free_slide, slide_table
 
 #: A free interval narrower than this (rad) does not count: 1e-9 rad is 0.5 nm at 0.5 m.
 MIN_FREE_WIDTH = 1e-9
@@ -160,6 +161,9 @@ class Layout:
     corridor : ndarray, shape (N,)
         Half-width c_i of the corridor each object leaves through (m): r_i + r_s + r_g for
         the disc, the hand's strip half-width for the robot's hand.
+    cache : dict
+        Tables computed on first use for this layout (the slide-and-pull candidates of
+        :mod:`tamp.task.slide`); never part of its value.
     """
 
     ids: tuple[str, ...]
@@ -178,6 +182,7 @@ class Layout:
     window: np.ndarray
     hand: HandModel = DISC
     corridor: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cache: dict[Any, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_scene(cls, scene: Scene, hand: HandModel = DISC) -> Layout:
@@ -357,8 +362,16 @@ def leaves_between_walls(scene: Scene, object_id: str, phi: np.ndarray | float,
 
 
 def trapped(layout: Layout) -> np.ndarray:
-    """Mask of the objects the walls and the cone leave no direction at all: never retrievable."""
-    return layout.window[:, 1] - layout.window[:, 0] <= MIN_FREE_WIDTH
+    """Mask of the objects the walls and the cone leave no way out at all: never retrievable.
+
+    With a hand that slides, an object whose straight directions the walls all close is not
+    trapped while some slide-and-pull of it exists (:mod:`tamp.task.slide`).
+    """
+    closed = layout.window[:, 1] - layout.window[:, 0] <= MIN_FREE_WIDTH
+    if layout.hand.slide:
+        for i in np.flatnonzero(closed).tolist():
+            closed[i] = slide_table(layout, i).empty
+    return closed
 
 
 def open_window(layout: Layout, i: int) -> tuple[float, float]:
@@ -404,8 +417,11 @@ def subtract_intervals(window: tuple[float, float], starts: np.ndarray, ends: np
 
 
 def is_accessible(layout: Layout, i: int, present: np.ndarray) -> bool:
-    """True if object i can be pulled out straight in some direction of positive width."""
-    return free_intervals(layout, i, present).shape[0] > 0
+    """True if object i can be pulled out straight in some direction of positive width, or,
+    with a hand that slides, by a free slide-and-pull (:func:`tamp.task.slide.free_slide`)."""
+    if free_intervals(layout, i, present).shape[0] > 0:
+        return True
+    return layout.hand.slide and free_slide(layout, i, present) is not None
 
 
 def in_intervals(free: np.ndarray, theta: float) -> bool:

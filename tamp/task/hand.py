@@ -62,6 +62,10 @@ class HandModel:
         Half-angle of the cone of pull-out directions the arm reaches with this hand, around
         the direction to the robot base (deg). The task layer plans in the wider of it and the
         scene's cone: the real hand often parts two neighbours only at a slant.
+    slide : bool
+        Whether an object may leave by a slide-and-pull where the side walls close the
+        straight pull (:mod:`tamp.task.slide`). Only for the robot's hand: the disc is the
+        paper's model, straight pulls only.
     """
 
     kind: HandKind = "disc"
@@ -74,11 +78,14 @@ class HandModel:
     stop_short: float = 0.0
     clearance: float = 0.0
     cone_deg: float = 0.0
+    slide: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in ("disc", "robot"):
             raise ValueError(f"hand kind must be 'disc' or 'robot', got {self.kind!r}")
         if self.kind == "disc":
+            if self.slide:
+                raise ValueError("the disc hand is the paper's model: it does not slide")
             return
         n = len(self.radii)
         tables = (self.half_width, self.reach, self.closed_half_width, self.closed_reach)

@@ -80,6 +80,7 @@ from tamp.task.geometry import (
 from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
 from tamp.task.plan import Plan
+from tamp.task.slide import slide_table
 
 logger = logging.getLogger(__name__)
 
@@ -160,9 +161,26 @@ def _minimal(masks: list[int] | set[int]) -> list[int]:
     return kept
 
 
+def _slide_masks(layout: Layout, i: int) -> list[int]:
+    """One bitmask of blockers per slide-and-pull candidate of object i (none without slides)."""
+    if not layout.hand.slide:
+        return []
+    table = slide_table(layout, i)
+    weights = [1 << j for j in range(layout.n)]
+    return [sum(w for w, b in zip(weights, row, strict=True) if b)
+            for row in table.blocked.tolist()]
+
+
 def _segments(layout: Layout, i: int, all_present: np.ndarray) -> _Segments:
     lo, hi = open_window(layout, i)
+    slides = _slide_masks(layout, i)
+    neighbours = 0
+    for m in slides:
+        neighbours |= m
     if hi - lo <= MIN_FREE_WIDTH:
+        if slides:
+            return _Segments(cuts=(), masks=(), wide_masks=tuple(_minimal(slides)),
+                             trapped=False, neighbours=neighbours)
         return _Segments(cuts=(), masks=(), wide_masks=(), trapped=True)
     owners, beta, gamma, _ = obstacle_intervals(layout, i, all_present)
     starts, ends = beta - gamma, beta + gamma
@@ -192,7 +210,8 @@ def _segments(layout: Layout, i: int, all_present: np.ndarray) -> _Segments:
         if k + 1 < len(masks) and is_wide[k + 1] and masks[k + 1] & m == masks[k + 1]:
             continue
         wide.append(m)
-    neighbours = 0
+    # a slide-and-pull is one more way out, blocked by its own fixed set of objects
+    wide.extend(slides)
     for j in owners.tolist():
         neighbours |= 1 << j
     return _Segments(cuts=tuple(cuts.tolist()), masks=tuple(masks),

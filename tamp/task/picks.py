@@ -14,6 +14,7 @@ from tamp.task.geometry import (
     to_world_deg,
 )
 from tamp.task.plan import Decision, Histogram
+from tamp.task.slide import free_slide
 
 
 class PlanningBug(AssertionError):
@@ -33,7 +34,9 @@ def pick(layout: Layout, i: int, present: np.ndarray, *, free: np.ndarray | None
     theta : float, optional
         The method's direction (approach frame, rad). Kept if the exact test finds it free;
         otherwise, and when omitted, the free direction closest to theta = 0 is used
-        (:func:`~tamp.task.geometry.preferred_direction`).
+        (:func:`~tamp.task.geometry.preferred_direction`). With no straight direction free
+        and a hand that slides, the first free slide-and-pull is taken instead
+        (:func:`~tamp.task.slide.free_slide`).
     blockers, histogram, parent, time_ms, note
         Copied into the Decision (indices become ids).
 
@@ -44,9 +47,14 @@ def pick(layout: Layout, i: int, present: np.ndarray, *, free: np.ndarray | None
     """
     if free is None:
         free = free_intervals(layout, i, present)
+    slide = None
     if free.shape[0] == 0:
-        raise PlanningBug(f"object {layout.ids[i]!r} picked while blocked")
-    if theta is None or not in_intervals(free, theta):
+        found = free_slide(layout, i, present) if layout.hand.slide else None
+        if found is None:
+            raise PlanningBug(f"object {layout.ids[i]!r} picked while blocked")
+        phi, slide = found
+        theta = float((phi - layout.phi0[i] + math.pi) % (2.0 * math.pi) - math.pi)
+    elif theta is None or not in_intervals(free, theta):
         theta = preferred_direction(free)
     present[i] = False
     return Decision(
@@ -59,4 +67,5 @@ def pick(layout: Layout, i: int, present: np.ndarray, *, free: np.ndarray | None
         parent=None if parent is None else layout.ids[parent],
         time_ms=time_ms,
         note=note,
+        slide=slide,
     )

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from tamp.task.slide import Slide
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +77,10 @@ class Decision:
         Planner wall time spent deciding about this object, its sub-targets excluded (ms).
     note : str
         ``""``, or why this pick is special (``fallback``, ``false-free`` attempts, ...).
+    slide : Slide | None
+        A slide-and-pull (:mod:`tamp.task.slide`): the object first slides along
+        ``approach_deg``, turns, then leaves along the slide's exit. ``None``: a straight
+        pull-out along ``approach_deg``.
     """
 
     object: str
@@ -85,6 +92,7 @@ class Decision:
     parent: str | None = None
     time_ms: float = 0.0
     note: str = ""
+    slide: Slide | None = None
 
 
 @dataclass(frozen=True)
@@ -146,11 +154,7 @@ class Plan:
             record["scene"] = scene_label
         record.update(method=self.method, hand=self.hand, target=self.target,
                       relocations=None if self.relocations is None else list(self.relocations))
-        record["decisions"] = [
-            {"object": d.object, "approach_deg": round(d.approach_deg, 6),
-             "time_ms": round(d.time_ms, 4)}
-            for d in self.decisions
-        ]
+        record["decisions"] = [_decision_record(d) for d in self.decisions]
         record["planning_time_ms"] = round(self.planning_time_ms, 4)
         if self.proven_optimal is not None:
             record["proven_optimal"] = self.proven_optimal
@@ -159,3 +163,12 @@ class Plan:
         if self.failed_attempts:
             record["failed_attempts"] = self.failed_attempts
         return record
+
+
+def _decision_record(d: Decision) -> dict[str, Any]:
+    record: dict[str, Any] = {"object": d.object, "approach_deg": round(d.approach_deg, 6)}
+    if d.slide is not None:
+        record["slide"] = {"distance_m": round(d.slide.distance, 6),
+                           "exit_deg": round(math.degrees(d.slide.exit_phi) % 360.0, 6)}
+    record["time_ms"] = round(d.time_ms, 4)
+    return record

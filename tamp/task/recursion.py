@@ -36,6 +36,7 @@ from tamp.task.geometry import (
 from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
 from tamp.task.plan import Decision, Histogram, Plan
+from tamp.task.slide import free_slide
 
 
 @dataclass(frozen=True)
@@ -95,11 +96,9 @@ class _Run:
             excluded = frozenset(ancestors) | self.trapped | put_aside | {i}
             choice = self.chooser(layout, i, present, excluded)
             own_ms += (time.perf_counter() - t0) * 1e3
-            if choice is None:
-                return False
             if first is None:
                 first = choice
-            if choice.claims_free:
+            if choice is not None and choice.claims_free:
                 free = choice.free if choice.free is not None else free_intervals(
                     layout, i, present)
                 if in_intervals(free, choice.theta):
@@ -110,13 +109,27 @@ class _Run:
                     return True
                 self.failed_attempts += 1
                 note = "after a refuted free claim"
-            if choice.obstacle is None:
+            if self._slides(i):
+                self.decisions.append(pick(
+                    layout, i, present, free=np.empty((0, 2)),
+                    blockers=first.blockers if first is not None else (),
+                    histogram=first.histogram if first is not None else None,
+                    parent=ancestors[-1] if ancestors else None, time_ms=own_ms,
+                    note=note))
+                return True
+            if choice is None or choice.obstacle is None:
                 return False
             before = int(present.sum())
             if not self.retrieve(choice.obstacle, ancestors + (i,)):
                 put_aside.add(choice.obstacle)
             if int(present.sum()) < before:
                 put_aside.clear()
+
+    def _slides(self, i: int) -> bool:
+        """Whether object i, with no straight direction free, can leave by a slide-and-pull."""
+        layout, present = self.layout, self.present
+        return (layout.hand.slide and free_intervals(layout, i, present).shape[0] == 0
+                and free_slide(layout, i, present) is not None)
 
     def fallback(self) -> bool:
         """Relocate the accessible non-target object nearest the base; False if there is none."""
