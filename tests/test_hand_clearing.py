@@ -179,13 +179,15 @@ def test_a_search_bounded_below_the_fewest_picks_finds_nothing() -> None:
 def test_a_target_the_hand_cannot_reach_is_retrieved_after_the_footprint_search_frees_it() -> None:
     # n stands 5 mm to the right of t. The paper's disc finds t free (n blocks only the
     # half-plane facing it); the fingers meet n in every direction the walls leave t, while n
-    # can leave at a slant with t behind its fingertips. The recovery relocates n.
+    # can leave at a slant with t behind its fingertips. t's slide-and-pulls (to the left,
+    # away from n) are tried first and lie beyond the arm's reach; the recovery relocates n.
     scene = scene_of(("t", 0.20, 0.20), ("n", 0.28, 0.20))
     assert hand_clearing(scene, "t", max_picks=1) is None
     result = run_episode(scene, EpisodeOptions(physics=False, plan_hand="disc"))
     assert result.success, result.failure_reason
     assert result.initial_plan == () and result.relocations == ("n",)
-    assert any(r.kind == "approach_blocked" and "relocating n first (footprint search)" in r.detail
+    assert any(r.kind in ("approach_blocked", "reach_blocked")
+               and "relocating n first (footprint search)" in r.detail
                for r in result.recoveries)
     assert result.picks_substituted == 1
 

@@ -183,7 +183,7 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
         for key, phi, hits, inside_first in zip(keys, phis, hits_along,
                                                 [not k[0] for k in keys], strict=True)]
     grid += [((0, 0 if slide == decision.slide else 2, abs(theta - planned), theta), phi, (),
-              slide) for theta, phi, slide in _free_slides(layout, i)]
+              slide) for theta, phi, slide in _free_slides(scene, layout, i, options.hand)]
     grid.sort(key=lambda g: g[0])
     if not grid:
         return Directions(())
@@ -205,10 +205,18 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
                       slides if any(slides) else ())
 
 
-def _free_slides(layout: Layout, i: int) -> list[tuple[float, float, Slide]]:
-    """(theta, phi, slide) of object i's free slide-and-pulls, the shortest per direction."""
-    if not layout.hand.slide:
+def _free_slides(scene: Scene, layout: Layout, i: int, hand: HandModel
+                 ) -> list[tuple[float, float, Slide]]:
+    """(theta, phi, slide) of object i's free slide-and-pulls for ``hand``, the shortest per
+    direction (none if it does not slide). The slides are the hand's, whatever hand the plan
+    was made for (``layout`` may be the paper's disc)."""
+    if not hand.slide:
         return []
+    if layout.hand != hand:
+        key = ("layout", hand)
+        if key not in layout.cache:
+            layout.cache[key] = Layout.from_scene(scene, hand)
+        layout = layout.cache[key]
     table = slide_table(layout, i)
     if table.empty:
         return []
