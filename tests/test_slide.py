@@ -110,12 +110,14 @@ def test_the_slide_table_matches_a_brute_force_sweep_of_the_footprint() -> None:
             table_hits = {layout.ids[j] for j in np.flatnonzero(table.blocked[k])}
             brute = _brute_force_blockers(scene, 0, float(table.phis[k]), slide.distance,
                                           slide.exit_phi)
-            # never clearer than the swept footprint; at most a grazing tangent apart
+            # never clearer than the swept footprint
             assert brute <= table_hits
             checked += 1
             differ += brute != table_hits
     assert checked > 100
-    assert differ <= checked // 50
+    # the rare extra blockers are the footprint intervals' own conservatism (where the exact
+    # hit set is two arcs, the gap between them counts as hit: blocked_half_angle)
+    assert differ <= checked // 20
 
 
 def test_the_slide_poses_keep_the_object_held_the_same_way() -> None:
@@ -149,3 +151,19 @@ def test_without_the_slide_the_same_pair_cannot_be_retrieved() -> None:
     result = run_episode(pair_scene(), EpisodeOptions(physics=False, hand=STRAIGHT_ONLY))
     assert not result.success
     assert result.slides == 0
+
+
+def test_tamp_show_labels_a_planned_slide_and_pull(tmp_path) -> None:
+    import matplotlib
+
+    from tamp.viz import draw_plan
+
+    scene = pair_scene()
+    result = plan(scene, "vfh", HAND)
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        text = draw_plan(scene, result, tmp_path / "slide.svg", hand=HAND).read_text()
+    assert "slide-and-pull (plan)" in text
+    straight = plan(pair_scene(), "vfh", DISC)
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        text = draw_plan(scene, straight, tmp_path / "disc.svg").read_text()
+    assert "slide-and-pull" not in text

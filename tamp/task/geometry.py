@@ -331,6 +331,34 @@ def _open_window(x0: float, y0: float, c: float, width: float, phi0: float, half
     return max(-half_angle, lo), min(half_angle, hi)
 
 
+def open_windows(x0: np.ndarray, y0: np.ndarray, c: float, width: float, phi0: np.ndarray,
+                 half_angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`open_window` for many positions at once (the rule of :func:`wall_window`).
+
+    Parameters
+    ----------
+    x0, y0 : ndarray
+        Object centres (m).
+    c : float
+        Corridor half-width (m).
+    width : float
+        Shelf interior width (m).
+    phi0 : ndarray
+        World direction from each position to the robot base (rad).
+    half_angle : float
+        The cone's half-angle (rad).
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        lo and hi of each window (approach frame of each position, rad); lo > hi when closed.
+    """
+    phi_left = math.pi + np.minimum(np.arctan2(y0, x0 - c), math.pi / 2)
+    phi_right = 2.0 * math.pi - np.minimum(np.arctan2(y0, width - c - x0), math.pi / 2)
+    phi0 = np.mod(phi0, 2.0 * math.pi)
+    return np.maximum(-half_angle, phi_left - phi0), np.minimum(half_angle, phi_right - phi0)
+
+
 def wall_window(layout: Layout, i: int) -> tuple[float, float]:
     """Directions (approach frame, rad) the side walls leave open for object i: [lo, hi].
 

@@ -166,9 +166,9 @@ def _slide_masks(layout: Layout, i: int) -> list[int]:
     if not layout.hand.slide:
         return []
     table = slide_table(layout, i)
+    rows = np.unique(table.blocked, axis=0)  # identical blocker sets are one way out
     weights = [1 << j for j in range(layout.n)]
-    return [sum(w for w, b in zip(weights, row, strict=True) if b)
-            for row in table.blocked.tolist()]
+    return [sum(weights[j] for j in np.flatnonzero(row).tolist()) for row in rows]
 
 
 def _segments(layout: Layout, i: int, all_present: np.ndarray) -> _Segments:

@@ -109,7 +109,10 @@ class _Run:
                     return True
                 self.failed_attempts += 1
                 note = "after a refuted free claim"
-            if self._slides(i):
+            t0 = time.perf_counter()
+            slides = self._slides(i)
+            own_ms += (time.perf_counter() - t0) * 1e3
+            if slides:
                 self.decisions.append(pick(
                     layout, i, present, free=np.empty((0, 2)),
                     blockers=first.blockers if first is not None else (),

@@ -33,6 +33,7 @@ where no straight direction is free; the 3D checks still decide every move.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -40,13 +41,15 @@ import numpy as np
 
 from tamp.task.hand import hand_half_angles
 
-__all__ = ["DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideTable",
+__all__ = ["BATCH_LIMIT", "DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideTable",
            "free_slide", "slide_table"]
 
+#: Up to this many objects, the tables of all objects are built together (:func:`slide_table`).
+BATCH_LIMIT = 300
 #: Slide distances tried (m), shortest first.
-DISTANCES = (0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.10, 0.12, 0.15)
+DISTANCES = (0.02, 0.04, 0.06, 0.08, 0.11, 0.15)
 #: Spacing of the slide directions tried (deg).
-DIRECTION_STEP_DEG = 2.0
+DIRECTION_STEP_DEG = 3.0
 #: How far inside the turning point's open window the exit direction is kept (rad): away from
 #: the tangent of the corridor with the wall.
 EXIT_INSET = math.radians(2.0)
@@ -81,19 +84,26 @@ class SlideTable:
     phis : ndarray, shape (K,)
         World slide directions (rad), in preference order (shortest slide, then nearest the
         direction to the robot base).
-    slides : tuple[Slide, ...]
-        The K candidates.
+    distances, exits : ndarray, shape (K,)
+        Slide lengths (m) and exit directions (world, rad).
     blocked : ndarray of bool, shape (K, N)
         ``blocked[k, j]``: object j blocks candidate k (the object itself never does).
     """
 
     phis: np.ndarray
-    slides: tuple[Slide, ...]
+    distances: np.ndarray
+    exits: np.ndarray
     blocked: np.ndarray
 
     @property
     def empty(self) -> bool:
-        return len(self.slides) == 0
+        return self.phis.size == 0
+
+    @functools.cached_property
+    def slides(self) -> tuple[Slide, ...]:
+        """The K candidates as :class:`Slide` values."""
+        return tuple(Slide(d, e) for d, e in zip(self.distances.tolist(), self.exits.tolist(),
+                                                 strict=True))
 
     def first_free(self, present: np.ndarray) -> int | None:
         """Index of the first candidate no present object blocks, or ``None``."""
@@ -112,6 +122,10 @@ def _angle_in(theta: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.nda
 def slide_table(layout, i: int) -> SlideTable:
     """The slide-and-pull candidates of object i in ``layout`` (computed once, then cached).
 
+    Up to :data:`BATCH_LIMIT` objects the tables of every object are computed together on
+    the first call (one vectorised sweep is far cheaper than N small ones, and the searches
+    need most of them); above it, one object at a time.
+
     Parameters
     ----------
     layout : tamp.task.geometry.Layout
@@ -123,7 +137,10 @@ def slide_table(layout, i: int) -> SlideTable:
     key = ("slide", i)
     table = cache.get(key)
     if table is None:
-        table = cache[key] = _build(layout, i)
+        which = range(layout.n) if layout.n <= BATCH_LIMIT else (i,)
+        for k, built in zip(which, _build(layout, list(which)), strict=True):
+            cache[("slide", k)] = built
+        table = cache[key]
     return table
 
 
@@ -142,69 +159,81 @@ def free_slide(layout, i: int, present: np.ndarray) -> tuple[float, Slide] | Non
 
 
 def _empty(n: int) -> SlideTable:
-    return SlideTable(np.zeros(0), (), np.zeros((0, n), dtype=bool))
+    return SlideTable(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, n), dtype=bool))
 
 
-def _build(layout, i: int) -> SlideTable:
-    # Imported here: geometry imports this module for its accessibility test.
-    from tamp.task.geometry import _open_window, wall_window
+def _candidates(layout, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Directions (approach frame, rad) and distances (m) of object i's candidates, in
+    preference order: the cone's wall-closed directions that leave the shelf, nearest the
+    direction to the base first, repeated for every distance, shortest first."""
+    from tamp.task.geometry import wall_window  # geometry imports this module
 
-    n = layout.n
-    hand = layout.hand
-    if not hand.slide:
-        return _empty(n)
-    x0, y0 = layout.world_xy[i].tolist()
     phi0 = float(layout.phi0[i])
-    half = layout.half_angle
-    c = float(layout.corridor[i])
-    width = layout.shelf_width
     wall_lo, wall_hi = wall_window(layout, i)
     step = math.radians(DIRECTION_STEP_DEG)
-    count = int(math.floor(half / step + 1e-9))
+    count = int(math.floor(layout.half_angle / step + 1e-9))
     thetas = np.arange(-count, count + 1) * step
     thetas = thetas[(thetas < wall_lo) | (thetas > wall_hi)]
     thetas = thetas[np.sin(phi0 + thetas) < 0.0]
-    if thetas.size == 0:
-        return _empty(n)
     thetas = thetas[np.argsort(np.abs(thetas), kind="stable")]
-    # candidates: every distance, each over every direction (shortest slide first)
-    theta = np.tile(thetas, len(DISTANCES))
-    s = np.repeat(np.asarray(DISTANCES, dtype=float), thetas.size)
-    phi = phi0 + theta
+    return (np.tile(thetas, len(DISTANCES)),
+            np.repeat(np.asarray(DISTANCES, dtype=float), thetas.size))
+
+
+def _build(layout, objects: list[int]) -> list[SlideTable]:
+    """The tables of ``objects``, computed in one sweep over all their candidates."""
+    from tamp.task.geometry import open_windows
+
+    n = layout.n
+    if not layout.hand.slide:
+        return [_empty(n) for _ in objects]
+    parts = [_candidates(layout, i) for i in objects]
+    owner = np.repeat(np.arange(len(objects)), [t.size for t, _ in parts])
+    if owner.size == 0:
+        return [_empty(n) for _ in objects]
+    index = np.asarray(objects)[owner]
+    theta = np.concatenate([t for t, _ in parts])
+    s = np.concatenate([d for _, d in parts])
+    phi = layout.phi0[index] + theta
+    x0, y0 = layout.world_xy[index, 0], layout.world_xy[index, 1]
+    c = layout.corridor[index]
+    width = layout.shelf_width
     x1, y1 = x0 + s * np.cos(phi), y0 + s * np.sin(phi)
+    # the slide ends inside the shelf, its corridor clear of both side walls
     inside = (x1 >= c) & (x1 <= width - c) & (y1 > 0.0)
-    # the turning point's own window and the exit at its end nearest phi
-    exits = np.full(theta.shape, np.nan)
+    # the turning point's own window, and the exit at its end nearest phi
     base_x, base_y = layout.base_xy.tolist()
-    for k in np.flatnonzero(inside).tolist():
-        phi0_1 = math.atan2(base_y - y1[k], base_x - x1[k])
-        lo, hi = _open_window(float(x1[k]), float(y1[k]), c, width, phi0_1, half)
-        if hi - lo <= 2.0 * EXIT_INSET:
-            continue
-        rel = (phi[k] - phi0_1 + math.pi) % (2.0 * math.pi) - math.pi
-        exits[k] = phi0_1 + min(max(rel, lo + EXIT_INSET), hi - EXIT_INSET)
-    keep = np.isfinite(exits)
-    if not keep.any():
-        return _empty(n)
-    theta, s, phi, x1, y1, exits = (a[keep] for a in (theta, s, phi, x1, y1, exits))
-    others = np.arange(n) != i
-    # the slide: the straight corridor along phi at p0
-    blocked = np.zeros((theta.size, n), dtype=bool)
-    blocked[:, others] = _angle_in(theta[:, None], layout.beta[i][None, others],
-                                   layout.gamma[i][None, others])
+    phi0_1 = np.arctan2(base_y - y1, base_x - x1)
+    lo, hi = open_windows(x1, y1, c, width, phi0_1, layout.half_angle)
+    keep = inside & (hi - lo > 2.0 * EXIT_INSET)
+    rel = (phi - phi0_1 + math.pi) % (2.0 * math.pi) - math.pi
+    exits = phi0_1 + np.minimum(np.maximum(rel, lo + EXIT_INSET), hi - EXIT_INSET)
+    owner, index, theta, s, phi, x1, y1, exits = (
+        a[keep] for a in (owner, index, theta, s, phi, x1, y1, exits))
+    if index.size == 0:
+        return [_empty(n) for _ in objects]
+    # the slide: the straight corridor along phi at p0 (rows of the pair arrays)
+    if isinstance(layout.beta, np.ndarray):
+        beta, gamma0 = layout.beta[index], layout.gamma[index]
+    else:  # a large layout's rows, computed on demand
+        beta = np.stack([layout.beta[k] for k in index.tolist()]).reshape(-1, n)
+        gamma0 = np.stack([layout.gamma[k] for k in index.tolist()]).reshape(-1, n)
+    blocked = _angle_in(theta[:, None], beta, gamma0)
     # the turn and the pull at p1: the footprint at full depth against the arc phi..exit
-    full_depth = replace(hand, stop_short=0.0)
-    dx = layout.world_xy[others, 0][None, :] - x1[:, None]
-    dy = layout.world_xy[others, 1][None, :] - y1[:, None]
-    distance = np.hypot(dx, dy)
-    gamma = hand_half_angles(full_depth, layout.radius[i], distance,
-                             layout.radius[others][None, :])
-    bearing = np.arctan2(dy, dx)
-    arc_mid = phi + 0.5 * ((exits - phi + math.pi) % (2.0 * math.pi) - math.pi)
-    arc_half = 0.5 * np.abs((exits - phi + math.pi) % (2.0 * math.pi) - math.pi)
-    blocked[:, others] |= _angle_in(bearing, arc_mid[:, None], gamma + arc_half[:, None])
-    for a in (phi, blocked):
-        a.flags.writeable = False
-    slides = tuple(Slide(float(d), float(e)) for d, e in zip(s.tolist(), exits.tolist(),
-                                                            strict=True))
-    return SlideTable(phi, slides, blocked)
+    full_depth = replace(layout.hand, stop_short=0.0)
+    dx = layout.world_xy[None, :, 0] - x1[:, None]
+    dy = layout.world_xy[None, :, 1] - y1[:, None]
+    gamma1 = hand_half_angles(full_depth, layout.radius[index][:, None], np.hypot(dx, dy),
+                              layout.radius[None, :])
+    turn = (exits - phi + math.pi) % (2.0 * math.pi) - math.pi
+    blocked |= _angle_in(np.arctan2(dy, dx), (phi + 0.5 * turn)[:, None],
+                         gamma1 + 0.5 * np.abs(turn)[:, None])
+    blocked[np.arange(index.size), index] = False
+    out = []
+    for k in range(len(objects)):
+        rows = owner == k
+        table = SlideTable(phi[rows], s[rows], exits[rows], blocked[rows])
+        for a in (table.phis, table.distances, table.exits, table.blocked):
+            a.flags.writeable = False
+        out.append(table)
+    return out

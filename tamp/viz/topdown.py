@@ -39,6 +39,7 @@ from tamp.task.geometry import (
 )
 from tamp.task.hand import DISC, HandModel
 from tamp.task.plan import Decision, Plan
+from tamp.task.slide import Slide
 from tamp.task.sweep import min_blockers
 
 if TYPE_CHECKING:
@@ -63,6 +64,7 @@ class _Direction:
     theta: float  # approach frame (rad)
     label: str
     solid: bool
+    slide: Slide | None = None
 
 
 @dataclass(frozen=True)
@@ -134,7 +136,9 @@ def _target_decision(plan: Plan | None) -> Decision | None:
 def _direction(layout: Layout, decision: Decision | None) -> _Direction | None:
     """The plan's direction for the target, or the best one the exact geometry offers."""
     if decision is not None:
-        return _Direction(math.radians(decision.theta_deg), "approach (plan)", solid=True)
+        label = "approach (plan)" if decision.slide is None else "slide-and-pull (plan)"
+        return _Direction(math.radians(decision.theta_deg), label, solid=True,
+                          slide=decision.slide)
     i, present = layout.target, layout.all_present()
     free = free_intervals(layout, i, present)
     if free.shape[0]:
@@ -183,15 +187,31 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
 
     if direction is not None:
         phi = phi0 + direction.theta
-        ux, uy = math.cos(phi), math.sin(phi)
-        ex, ey = _to_front((tx, ty), phi, span)
-        nx, ny = -uy * reach, ux * reach
-        ax.add_patch(Polygon([(tx + nx, ty + ny), (ex + nx, ey + ny), (ex - nx, ey - ny),
-                              (tx - nx, ty - ny)], closed=True, facecolor=TARGET_COLOUR,
-                             alpha=0.12 if direction.solid else 0.06, edgecolor="none"))
-        ax.annotate("", xy=(ex, ey), xytext=(tx, ty),
-                    arrowprops={"arrowstyle": "-|>", "color": TARGET_COLOUR, "linewidth": 1.8,
-                                "linestyle": "-" if direction.solid else "--"})
+        legs = [((tx, ty), phi, _to_front((tx, ty), phi, span))]
+        if direction.slide is not None:
+            turn = direction.slide.turning_point(tx, ty, phi)
+            exit_phi = direction.slide.exit_phi
+            legs = [((tx, ty), phi, turn), (turn, exit_phi, _to_front(turn, exit_phi, span))]
+        for (sx, sy), leg_phi, (ex, ey) in legs:
+            ux, uy = math.cos(leg_phi), math.sin(leg_phi)
+            nx, ny = -uy * reach, ux * reach
+            ax.add_patch(Polygon([(sx + nx, sy + ny), (ex + nx, ey + ny), (ex - nx, ey - ny),
+                                  (sx - nx, sy - ny)], closed=True, facecolor=TARGET_COLOUR,
+                                 alpha=0.12 if direction.solid else 0.06, edgecolor="none"))
+            ax.annotate("", xy=(ex, ey), xytext=(sx, sy),
+                        arrowprops={"arrowstyle": "-|>", "color": TARGET_COLOUR,
+                                    "linewidth": 1.8,
+                                    "linestyle": "-" if direction.solid else "--"})
+    # the relocated objects' slide-and-pulls: their two legs, thin
+    for d in () if plan is None else plan.decisions:
+        if d.slide is None or d.object == scene.target:
+            continue
+        o = scene.object(d.object)
+        phi = math.radians(d.approach_deg)
+        turn = d.slide.turning_point(o.x, o.y, phi)
+        front = _to_front(turn, d.slide.exit_phi, span)
+        ax.plot([o.x, turn[0], front[0]], [o.y, turn[1], front[1]], color=OBSTACLE_COLOUR,
+                linewidth=1.0, linestyle="-", alpha=0.8, zorder=2)
 
     order = _relocation_order(plan)
     label_ids = len(scene.objects) <= MAX_ID_LABELS
