@@ -6,7 +6,8 @@ Per method and N, over seeded scenes of the paper's distribution
 success rate, disturbed objects (total over the episodes), mean (std) relocations and
 execution time (simulated robot time, successful episodes), the median planning wall time
 per episode, and who chose the moves: the picks made per episode (mean) and the share the
-executor substituted for the task layer's first pick. Failure reasons are listed below the
+executor substituted for the task layer's first pick, and the slide-and-pulls per episode
+(picks that slid past a side wall, ``tamp.task.slide``). Failure reasons are listed below the
 table.
 
 Each episode runs in its own worker process (``tamp.bench.runner``, the engine of
@@ -15,7 +16,7 @@ way two runs of one seed agree. The OMPL searches stop on a count of checks (``-
 count``, the default: the same records on any machine at any load, timings apart) or on wall
 time (``--budget wall``).
 
-Run: ``python scripts/bench_episodes.py`` (30 scenes per N in 4, 6, 8, 10 and 10 at N = 20),
+Run: ``python scripts/bench_episodes.py`` (30 scenes per N in 4, 6, 8, 10 and 20),
 or shrink it, e.g. ``--n 4 6 --scenes 10 --mode physics``. ``--jsonl OUT`` appends one flat
 record per episode there and resumes from it.
 """
@@ -35,10 +36,8 @@ DEFAULT_N = (4, 6, 8, 10, 20)
 
 
 def scenes_for(n: int, requested: int | None) -> int:
-    """30 scenes per N up to 10 and 10 at N = 20 unless ``--scenes`` says otherwise."""
-    if requested is not None:
-        return requested
-    return 10 if n >= 20 else 30
+    """30 scenes per N, N = 20 included, unless ``--scenes`` says otherwise."""
+    return 30 if requested is None else requested
 
 
 def _mean_std(values: list[float]) -> str:
@@ -52,8 +51,8 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
     rows = [f"Mode: {mode}", "",
             "| N | method | episodes | success | disturbed | relocations mean (std) "
             "| execution time s mean (std) | median planning wall s | picks per episode "
-            "| picks substituted |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "| picks substituted | slide-and-pulls per episode |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["n"], r["method"]) for r in records})
     for n, method in keys:
         group = [r for r in records if r["n"] == n and r["method"] == method]
@@ -67,12 +66,14 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
         substituted = (f"{100.0 * sum(r['picks_substituted'] for r in counted) / picks:.0f} %"
                        if picks else "-")
         per_episode = f"{picks / len(counted):.2f}" if counted else "-"
+        slides = (f"{sum(r.get('slides', 0) for r in counted) / len(counted):.2f}"
+                  if counted else "-")
         rows.append(
             f"| {n} | {method} | {len(group)} | {100.0 * len(ok) / len(group):.0f} % "
             f"| {sum(r['disturbed'] or 0 for r in group)} "
             f"| {_mean_std([r['relocations'] for r in ok])} "
             f"| {_mean_std([r['execution_time_s'] for r in ok])} "
-            f"| {median} | {per_episode} | {substituted} |")
+            f"| {median} | {per_episode} | {substituted} | {slides} |")
     failures = [r for r in records if not r["success"]]
     if failures:
         rows += ["", "Failures:"]
@@ -90,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=list(DEFAULT_N))
     parser.add_argument("--scenes", type=int, default=None,
-                        help="scenes per N (default 30, and 10 at N >= 20)")
+                        help="scenes per N (default 30)")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--methods", nargs="+", default=["vfh"])
     parser.add_argument("--mode", choices=("kinematic", "physics"), default="kinematic")

@@ -310,11 +310,14 @@ def _run(job: Job) -> dict[str, Any]:
             "disturbed": len(episode.disturbed),
             "disturbed_detail": [f"{d.object}:{d.moved_m:.3f}m/{d.tilted_deg:.1f}deg"
                                  for d in episode.disturbed],
-            **pick_fields(episode.picks, episode.picks_substituted, episode.recovery_counts)}
+            **pick_fields(episode.picks, episode.picks_substituted, episode.recovery_counts,
+                          episode.slides)}
 
 
-def pick_fields(picks: int, substituted: int, recoveries: dict[str, int]) -> dict[str, int]:
-    """The record's columns of who chose each move: picks, substitutions, recoveries.
+def pick_fields(picks: int, substituted: int, recoveries: dict[str, int], slides: int = 0
+                ) -> dict[str, int]:
+    """The record's columns of who chose each move: picks, substitutions, recoveries, and
+    how many picks left by a slide-and-pull.
 
     ``recoveries`` is the total; one ``recovery_<kind>`` column per kind of
     :class:`~tamp.executor.actions.RecoveryKind`, zero where none happened.
@@ -323,7 +326,7 @@ def pick_fields(picks: int, substituted: int, recoveries: dict[str, int]) -> dic
 
     per_kind = {f"recovery_{kind.value}": int(recoveries.get(kind.value, 0))
                 for kind in RecoveryKind}
-    return {"picks": picks, "picks_substituted": substituted,
+    return {"picks": picks, "picks_substituted": substituted, "slides": slides,
             "recoveries": sum(per_kind.values()), **per_kind}
 
 
