@@ -160,6 +160,22 @@ def blocked_half_angle(distance: ArrayLike, other_radius: ArrayLike, reach: Arra
     d, rj, reach_, hw = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
                                               (distance, other_radius, reach, half_width)))
     side = hw + rj
+    # Beyond the grown rectangle's far corner only the strip's side can be crossed, and the
+    # crossing nearer the robot bounds the set: the same expression as below, for most pairs
+    # at a fraction of the cost.
+    far = d > np.hypot(reach_ + rj, side) + 1e-12
+    out = np.empty(d.shape)
+    out[far] = np.arctan2(side[far], np.sqrt(d[far] * d[far] - side[far] * side[far]))
+    near = ~far
+    if near.any():
+        out[near] = _blocked_near(d[near], rj[near], reach_[near], hw[near])
+    return out
+
+
+def _blocked_near(d: NDArray[np.float64], rj: NDArray[np.float64],
+                  reach_: NDArray[np.float64], hw: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`blocked_half_angle` for pairs within reach of the rectangle's corners."""
+    side = hw + rj
     end = reach_ + rj
     best = np.full(d.shape, -np.inf)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -80,7 +80,7 @@ from tamp.task.geometry import (
 from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
 from tamp.task.plan import Plan
-from tamp.task.slide import slide_table
+from tamp.task.slide import build_tables, slide_table
 
 logger = logging.getLogger(__name__)
 
@@ -165,10 +165,12 @@ def _slide_masks(layout: Layout, i: int) -> list[int]:
     """One bitmask of blockers per slide-and-pull candidate of object i (none without slides)."""
     if not layout.hand.slide:
         return []
-    table = slide_table(layout, i)
-    rows = np.unique(table.blocked, axis=0)  # identical blocker sets are one way out
-    weights = [1 << j for j in range(layout.n)]
-    return [sum(weights[j] for j in np.flatnonzero(row).tolist()) for row in rows]
+    blocked = slide_table(layout, i).blocked
+    if layout.n <= 62:  # exact in int64
+        masks = blocked.astype(np.int64) @ (np.int64(1) << np.arange(layout.n, dtype=np.int64))
+        return sorted(set(masks.tolist()))  # identical blocker sets are one way out
+    rows = np.unique(blocked, axis=0)
+    return [sum(1 << j for j in np.flatnonzero(row).tolist()) for row in rows]
 
 
 def _segments(layout: Layout, i: int, all_present: np.ndarray) -> _Segments:
@@ -257,6 +259,8 @@ class _Search:
         self.budget = budget
         self.expansions = 0
         self._all_present = layout.all_present()
+        if layout.hand.slide:
+            build_tables(layout, range(layout.n))  # the search reaches most objects
         self._segments: dict[int, _Segments] = {}
         self._accessible: dict[tuple[int, int], bool] = {}
         self._failed: dict[tuple[int, int], int] = {}

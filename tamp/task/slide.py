@@ -42,10 +42,10 @@ import numpy as np
 from tamp.task.hand import hand_half_angles
 
 __all__ = ["BATCH_LIMIT", "DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideTable",
-           "free_slide", "slide_table"]
+           "build_tables", "free_slide", "slide_table"]
 
-#: Up to this many objects, the tables of all objects are built together (:func:`slide_table`).
-BATCH_LIMIT = 300
+#: Most objects whose tables :func:`build_tables` computes in one sweep.
+BATCH_LIMIT = 64
 #: Slide distances tried (m), shortest first.
 DISTANCES = (0.02, 0.04, 0.06, 0.08, 0.11, 0.15)
 #: Spacing of the slide directions tried (deg).
@@ -122,10 +122,6 @@ def _angle_in(theta: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.nda
 def slide_table(layout, i: int) -> SlideTable:
     """The slide-and-pull candidates of object i in ``layout`` (computed once, then cached).
 
-    Up to :data:`BATCH_LIMIT` objects the tables of every object are computed together on
-    the first call (one vectorised sweep is far cheaper than N small ones, and the searches
-    need most of them); above it, one object at a time.
-
     Parameters
     ----------
     layout : tamp.task.geometry.Layout
@@ -133,15 +129,22 @@ def slide_table(layout, i: int) -> SlideTable:
     i : int
         Index of the object.
     """
-    cache = layout.cache
-    key = ("slide", i)
-    table = cache.get(key)
+    table = layout.cache.get(("slide", i))
     if table is None:
-        which = range(layout.n) if layout.n <= BATCH_LIMIT else (i,)
-        for k, built in zip(which, _build(layout, list(which)), strict=True):
-            cache[("slide", k)] = built
-        table = cache[key]
+        build_tables(layout, [i])
+        table = layout.cache[("slide", i)]
     return table
+
+
+def build_tables(layout, objects) -> None:
+    """Compute and cache the tables of ``objects`` not cached yet, in one vectorised sweep
+    (far cheaper than one at a time, for a search that will need most of them), in batches of
+    :data:`BATCH_LIMIT` objects so memory stays bounded."""
+    todo = [i for i in objects if ("slide", i) not in layout.cache]
+    for start in range(0, len(todo), BATCH_LIMIT):
+        batch = todo[start:start + BATCH_LIMIT]
+        for i, built in zip(batch, _build(layout, batch), strict=True):
+            layout.cache[("slide", i)] = built
 
 
 def free_slide(layout, i: int, present: np.ndarray) -> tuple[float, Slide] | None:
