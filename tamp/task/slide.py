@@ -35,11 +35,16 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tamp.task.hand import hand_half_angles
+
+if TYPE_CHECKING:  # geometry imports this module for its accessibility test
+    from tamp.task.geometry import Layout
 
 __all__ = ["BATCH_LIMIT", "DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideTable",
            "build_tables", "free_slide", "slide_table"]
@@ -119,7 +124,7 @@ def _angle_in(theta: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.nda
     return np.abs((theta - centre + math.pi) % (2.0 * math.pi) - math.pi) < half
 
 
-def slide_table(layout, i: int) -> SlideTable:
+def slide_table(layout: Layout, i: int) -> SlideTable:
     """The slide-and-pull candidates of object i in ``layout`` (computed once, then cached).
 
     Parameters
@@ -136,7 +141,7 @@ def slide_table(layout, i: int) -> SlideTable:
     return table
 
 
-def build_tables(layout, objects) -> None:
+def build_tables(layout: Layout, objects: Iterable[int]) -> None:
     """Compute and cache the tables of ``objects`` not cached yet, in one vectorised sweep
     (far cheaper than one at a time, for a search that will need most of them), in batches of
     :data:`BATCH_LIMIT` objects so memory stays bounded."""
@@ -147,7 +152,7 @@ def build_tables(layout, objects) -> None:
             layout.cache[("slide", i)] = built
 
 
-def free_slide(layout, i: int, present: np.ndarray) -> tuple[float, Slide] | None:
+def free_slide(layout: Layout, i: int, present: np.ndarray) -> tuple[float, Slide] | None:
     """The first free slide-and-pull of object i with the objects of ``present`` standing.
 
     Returns
@@ -165,7 +170,7 @@ def _empty(n: int) -> SlideTable:
     return SlideTable(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, n), dtype=bool))
 
 
-def _candidates(layout, i: int) -> tuple[np.ndarray, np.ndarray]:
+def _candidates(layout: Layout, i: int) -> tuple[np.ndarray, np.ndarray]:
     """Directions (approach frame, rad) and distances (m) of object i's candidates, in
     preference order: the cone's wall-closed directions that leave the shelf, nearest the
     direction to the base first, repeated for every distance, shortest first."""
@@ -183,7 +188,7 @@ def _candidates(layout, i: int) -> tuple[np.ndarray, np.ndarray]:
             np.repeat(np.asarray(DISTANCES, dtype=float), thetas.size))
 
 
-def _build(layout, objects: list[int]) -> list[SlideTable]:
+def _build(layout: Layout, objects: list[int]) -> list[SlideTable]:
     """The tables of ``objects``, computed in one sweep over all their candidates."""
     from tamp.task.geometry import open_windows
 
