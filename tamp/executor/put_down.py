@@ -5,7 +5,8 @@ Both start where the pick's retreat left the arm, outside the shelf. A put-down 
 1. *transfer* (OMPL, holding the object) to above a staging slot, or to the retreat pose of an
    in-shelf spot and then *carry* it in straight (the pick's own retreat, run backwards);
 2. *lower* it straight onto the surface, *release* it (the hand opens to the object's fitted
-   opening, the one it came in with), *withdraw* straight back along the hand axis;
+   opening, the one it came in with), *withdraw* straight back along the hand axis, or, where
+   that line fails, the way it came in: straight up, then (in the shelf) the carry backwards;
 3. *return* (OMPL) home.
 
 The object keeps its place in the hand, so it stands upright at the site. Both the staging
@@ -103,9 +104,26 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
                                ignore=(("hand", obj.id),)) as after_touching, \
                 make_collision_fn(world, margin=settings.margin, fingers=preshape) as after:
             back = arm.line(place, withdraw, lower[1], after_touching, detour=False)
-            if back is None:
-                return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth withdrawal from {where}")
-            home_query = arm.joint_motion(back[1], arm.home, after, None)
+            if back is not None:
+                withdrawal = [back[0]]
+                q_back = back[1]
+            else:
+                # The way in, run backwards: up as it came down, then (in the shelf) out as it
+                # was carried in. A withdrawal towards the base can need an IK branch flip that
+                # a straight line forbids; these lines follow the lowering's and the carry's
+                # own branches.
+                legs = [(place, above)] + ([(above, entry)] if site.in_shelf else [])
+                withdrawal, q_back = [], lower[1]
+                for a, b in legs:
+                    leg = arm.line(a, b, q_back, after_touching, detour=False)
+                    if leg is None:
+                        return PlanFailure(Stage.CARTESIAN, obj.id,
+                                           f"no smooth withdrawal from {where}")
+                    withdrawal.append(leg[0])
+                    q_back = leg[1]
+            # only the last leg is the "withdraw": the hand is clear of the object after it
+            labels = ["rise"] * (len(withdrawal) - 1) + ["withdraw"]
+            home_query = arm.joint_motion(q_back, arm.home, after, None)
         home = home_query.result
         if not home.success:
             return planner_failure(Stage.RETURN, obj.id, "return home", home)
@@ -115,7 +133,8 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
         Segment(SegmentKind.MOVE, "lower", lower[0]),
         Segment(SegmentKind.RELEASE, "release", object_id=obj.id,
                 place_at=(site.x, site.y, floor_z), fingers=checkers.preshape),
-        Segment(SegmentKind.MOVE, "withdraw", back[0]),
+        *(Segment(SegmentKind.MOVE, label, leg)
+          for label, leg in zip(labels, withdrawal, strict=True)),
         Segment(SegmentKind.MOVE, "return", arm.timed(home.path)),
     )
     retried = tuple(q.retried_after for q in (transfer_query, home_query) if q.retried_after)
