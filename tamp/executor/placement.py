@@ -7,8 +7,10 @@ A spot inside the shelf is acceptable for object o when, with o standing there,
 
 1. o overlaps nothing and stays clear of the walls by its corridor half-width;
 2. o is accessible itself (the exact interval-union test), along a direction that leaves
-   between the walls and where the preshaped hand's footprint meets no other object: the
-   put-down is the pull-out run backwards, so this is the direction the hand brings o in;
+   between the walls and where the hand's footprint, its fingers fitted to o, meets no other
+   object at the full depth of the grasp (o keeps its place in the hand, so the put-down
+   cannot stop short as a pick can): the put-down is the pull-out run backwards, so this is
+   the direction the hand brings o in;
 3. o blocks neither the target nor the remaining plan: the task layer's plan for the scene
    with o at the spot never picks o, and needs no more relocations than the plan for the
    scene with o gone (as if it had gone to the staging area).
@@ -21,11 +23,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tamp.executor.hand import PRESHAPED
+from tamp.executor.hand import robot_hand
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
 from tamp.task.hand import HandModel, hand_hits_along
@@ -87,8 +89,9 @@ class PutDownSites:
         The task layer's planner, ``Scene -> Plan``.
     shelf_limit : int
         Most spots inside the shelf.
-    hand : HandModel
-        The robot hand that puts the object down.
+    hand : HandModel | None
+        The robot hand that puts the object down; ``None``: the scene robot's, its fingers
+        fitted to each object (:func:`~tamp.executor.hand.robot_hand`).
     """
 
     scene: Scene
@@ -96,7 +99,7 @@ class PutDownSites:
     slots: Sequence[tuple[float, float]]
     method: Callable[[Scene], Plan]
     shelf_limit: int
-    hand: HandModel = PRESHAPED
+    hand: HandModel | None = None
 
     def __iter__(self) -> Iterator[PutDownSite]:
         for slot in self.slots:
@@ -125,12 +128,13 @@ class ShelfSpot:
 
 
 def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *,
-                limit: int = 4, step: float = GRID_STEP, hand: HandModel = PRESHAPED
+                limit: int = 4, step: float = GRID_STEP, hand: HandModel | None = None
                 ) -> tuple[ShelfSpot, ...]:
     """Up to ``limit`` acceptable spots for ``object_id``, best first.
 
-    Spots where the hand's footprint (:func:`~tamp.task.hand.hand_hits`, conservative)
-    meets no other object come first; the 3D checks of the put-down decide.
+    Spots where the hand's footprint (:func:`~tamp.task.hand.hand_hits`, conservative) at
+    the full depth of the grasp meets no other object come first, then those where a grasp
+    stopped short would clear; the 3D checks of the put-down decide.
 
     Parameters
     ----------
@@ -144,8 +148,9 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
         Most spots returned.
     step : float
         Grid spacing (m).
-    hand : HandModel
-        The robot hand that puts the object down.
+    hand : HandModel | None
+        The robot hand that puts the object down; ``None``: the scene robot's, its fingers
+        fitted to each object (:func:`~tamp.executor.hand.robot_hand`).
 
     Returns
     -------
@@ -154,6 +159,8 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
     """
     if limit <= 0:
         return ()
+    if hand is None:
+        hand = robot_hand(scene.robot.model)
     obj = scene.object(object_id)
     rest = scene.without([object_id])
     baseline = method(rest)
@@ -201,10 +208,12 @@ def _placed(rest: Scene, placed_obj: SceneObject) -> Scene | None:
 
 
 def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
-                        ) -> tuple[float, int] | None:
-    """The free direction (rad) with the fewest hand hits, nearest the front; and that count.
+                        ) -> tuple[float, tuple[int, int]] | None:
+    """The free direction (rad) with the fewest hand hits, nearest the front; and the hits.
 
-    ``None`` if the object is not accessible at all between the walls.
+    The hits are counted for the full-depth grasp (``stop_short = 0``) and then for the hand
+    as it is (which may stop short); the first count ranks first. ``None`` if the object is
+    not accessible at all between the walls.
     """
     layout = Layout.from_scene(scene)
     i = layout.index(object_id)
@@ -217,7 +226,10 @@ def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
     thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None
+    # The object keeps its place in the hand, so the put-down cannot stop short of the axis
+    # to clear a neighbour as a pick can: count the hits of the full-depth grasp first.
+    full = hand_hits_along(scene, object_id, phis, replace(hand, stop_short=0.0))
     hits = hand_hits_along(scene, object_id, phis, hand)
     # fewest hits, then nearest the front; the first such in grid order on ties
-    k = min(range(len(phis)), key=lambda k: (len(hits[k]), abs(thetas[k])))
-    return phis[k], len(hits[k])
+    k = min(range(len(phis)), key=lambda k: (len(full[k]), len(hits[k]), abs(thetas[k])))
+    return phis[k], (len(full[k]), len(hits[k]))
