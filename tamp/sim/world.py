@@ -124,6 +124,17 @@ class StagingArea:
     pitch ``pitch`` and are ordered far from the robot base first: an object put down later
     never stands between the base and an earlier one.
 
+    The capacity follows the scene (:meth:`for_objects`, what :meth:`World.build` uses): a
+    slot for every object but the target. Beyond 9 objects a third row is added on the
+    robot's side (12 slots), then a column on either side (18, then 22 slots on a 1.0 m x
+    0.38 m table at N = 20; the far row's outer corners lie beyond :attr:`reach` and are left
+    out). Measured with ``scripts/staging_reachability.py --n 20`` (the whole put-down of a
+    7.5 cm cylinder from a pick's retreat, two grasps per slot): all 22 slots reached, 43 of
+    the 44 put-downs planned (one OMPL transfer timeout). The near row, 0.44 m behind the
+    base, stays out of the arm's sweep: the reachability map misses the same 13 of 1046
+    grasps with this table as with the default (``--stride 7 --staging 0.30 -0.76 1.0 0.38
+    0``). A row at y = -1.00 m (0.80 m from the base) is out of reach altogether.
+
     Attributes
     ----------
     centre : tuple[float, float]
@@ -139,6 +150,9 @@ class StagingArea:
         object's axis, so a neighbour's surface must be farther than that plus the margin.
     max_diameter : float
         Largest object diameter a slot takes (m); slots keep it fully on the table.
+    reach : float
+        Slots farther than this from the robot base's axis are left out (m): the JACO puts
+        objects down up to 0.74 m away (``scripts/staging_reachability.py``).
     """
 
     centre: tuple[float, float] = (0.30, -0.82)
@@ -147,6 +161,47 @@ class StagingArea:
     thickness: float = 0.02
     pitch: float = 0.12
     max_diameter: float = 0.075
+    reach: float = 0.745
+
+    @classmethod
+    def for_objects(cls, n: int, base_xy: Sequence[float] = (0.30, -0.20),
+                    max_rows: int = 3, max_width: float = 1.0) -> StagingArea:
+        """The staging area of a scene of ``n`` objects: a slot for every obstacle.
+
+        The default table (8 slots) while it has at least ``n - 1`` slots; otherwise a row
+        nearer the robot is added (up to ``max_rows``), then a column on either side (up to
+        ``max_width``), until it has. Slots beyond :attr:`reach` do not count.
+
+        Parameters
+        ----------
+        n : int
+            Objects in the scene, target included.
+        base_xy : sequence of float
+            The robot base (m).
+        max_rows : int
+            Most rows of slots.
+        max_width : float
+            Widest table along x (m).
+
+        Returns
+        -------
+        StagingArea
+            One with at least ``n - 1`` slots, or the largest these limits allow.
+        """
+        area = cls()
+        need = n - 1
+        while len(area.slots(base_xy)) < need:
+            (cx, cy), (sx, sy) = area.centre, area.size
+            rows = int(math.floor((sy - area.max_diameter) / area.pitch + 1e-9)) + 1
+            towards = math.copysign(1.0, base_xy[1] - cy)
+            if rows < max_rows:
+                area = replace(area, centre=(cx, cy + towards * area.pitch / 2.0),
+                               size=(sx, sy + area.pitch))
+            elif sx + 2.0 * area.pitch <= max_width + 1e-9:
+                area = replace(area, size=(sx + 2.0 * area.pitch, sy))
+            else:
+                break
+        return area
 
     def slots(self, base_xy: Sequence[float] = (0.30, -0.20)) -> tuple[tuple[float, float], ...]:
         """Candidate object centres (m), farthest from ``base_xy`` first (ties: smaller x, y).
@@ -163,8 +218,9 @@ class StagingArea:
             count = int(math.floor(usable / self.pitch + 1e-9)) + 1 if usable >= 0 else 0
             span = (count - 1) * self.pitch
             axes.append([centre - span / 2.0 + k * self.pitch for k in range(count)])
-        cells = [(x, y) for x in axes[0] for y in axes[1]]
         bx, by = float(base_xy[0]), float(base_xy[1])
+        cells = [(x, y) for x in axes[0] for y in axes[1]
+                 if math.hypot(x - bx, y - by) <= self.reach + 1e-9]
         cells.sort(key=lambda c: (-round(math.hypot(c[0] - bx, c[1] - by), 9), c[0], c[1]))
         return tuple((float(x), float(y)) for x, y in cells)
 
@@ -242,7 +298,8 @@ class World:
         mount : RobotMount
             Base height and yaw.
         staging : StagingArea, optional
-            Default: :class:`StagingArea()`.
+            Default: :meth:`StagingArea.for_objects` for the scene's objects (the default
+            8-slot table up to 9 objects).
         object_mass : float
             Mass of every object (kg).
         scene_dir : str or Path, optional
@@ -262,7 +319,8 @@ class World:
         if client < 0:
             raise RuntimeError("pybullet could not connect (is another GUI client open?)")
         world = cls(p=p, client=client, robot=robot, scene=scene, mount=mount,
-                    staging=staging if staging is not None else StagingArea(),
+                    staging=(staging if staging is not None
+                             else StagingArea.for_objects(len(scene.objects), scene.robot.base)),
                     scene_dir=Path(scene_dir) if scene_dir is not None else scene.source_dir,
                     object_mass=object_mass)
         try:
