@@ -19,7 +19,7 @@ from tamp.motion.grasps import (
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.ik import IKOptions, pose_error, solve_grasp_ik, solve_ik, solve_ik_path
-from tamp.sim.world import DEFAULT_MOUNT, World
+from tamp.sim.world import DEFAULT_MOUNT, StagingArea, World
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -244,11 +244,13 @@ def test_reachability_cases_cover_the_area_with_the_planar_exact_directions(load
 # -- the staging area -----------------------------------------------------------------------------
 
 
-def test_staging_slots_are_reachable_for_putting_a_held_cylinder_down():
+@pytest.mark.parametrize("n", [1, 20])
+def test_staging_slots_are_reachable_for_putting_a_held_cylinder_down(n: int):
     """Every slot takes a 7.5 cm cylinder put down with the hand coming from the robot base,
-    the cylinder held 1 cm above the table top (released from there)."""
+    the cylinder held 1 cm above the table top (released from there): the default table, and
+    the one a 20-object scene gets."""
     height = 0.12
-    with World.build(LONE) as w:
+    with World.build(LONE, staging=StagingArea.for_objects(n, LONE.robot.base)) as w:
         w.set_fingers("closed")
         holding = make_collision_fn(w)
         base = np.array(LONE.robot.base)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -9,11 +10,13 @@ from pathlib import Path
 import pytest
 
 from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.hand import robot_hand
 from tamp.executor.placement import shelf_spots
 from tamp.executor.policy import PolicyOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, in_intervals, wrap
+from tamp.task.hand import hand_hits
 from tamp.task.methods import get_method
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,3 +98,46 @@ def test_a_limit_of_no_spots_offers_none() -> None:
     obstacle = next(o.id for o in scene.objects if o.id != scene.target)
     assert shelf_spots(scene, obstacle, get_method("vfh"), limit=0) == ()
     assert len(shelf_spots(scene, obstacle, get_method("vfh"), limit=1)) <= 1
+
+
+@pytest.mark.parametrize(("n", "seed"), [(8, 3), (12, 0), (12, 2), (12, 4)])
+def test_spots_the_held_grasp_clears_at_full_depth_come_first(n: int, seed: int) -> None:
+    # The object keeps its place in the hand: a put-down cannot stop short of the axis to
+    # clear a neighbour. In these scenes the best spot by a stop-short footprint is not clear
+    # at full depth, and a spot that is exists.
+    hand = robot_hand("jaco6")
+    method = functools.partial(VFH, hand=hand)
+    scene = generate(GeneratorOptions(n=n), seed)
+    obstacle = method(scene).relocations[0]
+    spots = shelf_spots(scene, obstacle, method, limit=3, hand=hand)
+    assert spots
+    rest = scene.without([obstacle])
+    first = spots[0]
+    placed = rest.with_objects((*rest.objects, scene.object(obstacle).moved(first.x, first.y)))
+    assert hand_hits(placed, obstacle, first.phi, replace(hand, stop_short=0.0)) == ()
+
+
+@pytest.mark.parametrize("seed", [1, 9])
+def test_a_small_episode_without_staging_slots_never_fails_for_want_of_a_place(seed: int) -> None:
+    # N = 6 with the staging table withheld: a spot inside the shelf that obeys the three rules
+    # exists for the first obstacle, so the episode must not end for want of a place.
+    scene = generate(GeneratorOptions(n=6), seed)
+    obstacle = VFH(scene).relocations[0]
+    assert shelf_spots(scene, obstacle, VFH, limit=1)
+    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=0))
+    assert result.success, result.failure_reason
+    moved = [s for s in result.steps if not s.is_target]
+    assert moved and all(s.placed_in == "shelf" for s in moved)
+
+
+def test_at_n20_the_obstacles_beyond_the_staging_slots_go_into_the_shelf() -> None:
+    # tamp gen --n 20 --seed 9: ten relocations; with nine staging slots the last goes into
+    # the shelf (before the staging area grew with the scene and the put-downs were fixed,
+    # this episode failed for want of a place after seven relocations).
+    scene = generate(GeneratorOptions(n=20), 9)
+    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=9))
+    assert result.success, result.failure_reason
+    placed_in = [s.placed_in for s in result.steps if not s.is_target]
+    assert placed_in.count("staging") == 9
+    assert "shelf" in placed_in
+    assert not result.disturbed

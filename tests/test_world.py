@@ -11,6 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from tamp.generator import GeneratorOptions, generate
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.sim.quiet import quiet_c_output
 from tamp.sim.snapshot import restore, take
@@ -142,6 +143,31 @@ def test_staging_slots_lie_on_the_table_outside_the_shelf_in_a_fixed_order(world
 
 def test_a_staging_area_too_small_for_one_object_has_no_slots():
     assert StagingArea(size=(0.05, 0.5)).slots() == ()
+
+
+def test_the_staging_area_of_a_20_object_scene_has_a_slot_for_every_obstacle():
+    scene = generate(GeneratorOptions(n=20), 0)
+    base = scene.robot.base
+    with World.build(scene) as w:
+        area = w.staging
+        slots = area.slots(base)
+        lo, hi = aabb(w, w.static_bodies["staging.table"])
+    assert len(slots) >= 19
+    half = area.max_diameter / 2
+    for x, y in slots:
+        assert lo[0] + half - 1e-6 <= x <= hi[0] - half + 1e-6   # on the table ...
+        assert lo[1] + half - 1e-6 <= y <= hi[1] - half + 1e-6
+        assert math.hypot(x - base[0], y - base[1]) <= area.reach + 1e-9  # ... within reach
+    # behind the robot, clear of the sweep into the shelf (the default table's near edge)
+    assert hi[1] <= base[1] - 0.35
+    gaps = [math.dist(a, b) for i, a in enumerate(slots) for b in slots[i + 1:]]
+    assert min(gaps) >= area.pitch - 1e-9
+
+
+def test_small_scenes_keep_the_default_staging_table():
+    scene = generate(GeneratorOptions(n=6), 0)
+    assert StagingArea.for_objects(len(scene.objects), scene.robot.base) == StagingArea()
+    assert len(StagingArea.for_objects(10).slots()) >= 9
 
 
 # -- robot state -----------------------------------------------------------------------------------
