@@ -33,8 +33,8 @@ class Segment:
     kind : SegmentKind
     label : str
         What the piece is for, for logs and records: ``transit``, ``approach``, ``grasp``,
-        ``lift``, ``retreat``, ``transfer``, ``carry``, ``lower``, ``release``, ``withdraw``
-        or ``return``.
+        ``lift``, ``retreat``, ``transfer``, ``carry``, ``lower``, ``release``, ``rise`` (the
+        first leg of a withdrawal that retraces the way in), ``withdraw`` or ``return``.
     trajectory : Trajectory | None
         For ``move``.
     object_id : str | None
