@@ -62,7 +62,15 @@ class Checkers:
             self.pulling_lift = make_collision_fn(world, margin=margin, fingers=closed,
                                                   ignore=lifting + apart)
 
+    def _all(self) -> tuple:
+        return tuple({id(c): c for c in (self.free, self.touching, self.holding, self.lifting,
+                                         self.pulling, self.pulling_lift)}.values())
+
+    def sync(self) -> None:
+        """Re-read the obstacles' poses from the world (after an object was moved)."""
+        for c in self._all():
+            c.sync()
+
     def close(self) -> None:
-        for c in {id(c): c for c in (self.free, self.touching, self.holding, self.lifting,
-                                     self.pulling, self.pulling_lift)}.values():
+        for c in self._all():
             c.close()

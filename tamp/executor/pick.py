@@ -42,7 +42,7 @@ from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
 from tamp.task.hand import HandModel, grasp_backoff
 
-__all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner"]
+__all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner", "closable_grasp"]
 
 _log = logging.getLogger(__name__)
 
@@ -71,6 +71,85 @@ class Faults:
             setattr(self, kind, left - 1)
             return True
         return False
+
+
+def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start,
+                   checkers: Checkers, hand: HandModel = PRESHAPED
+                   ) -> tuple[GraspPoses, GraspIK | None]:
+    """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
+
+    The grasp of a pick (:class:`PickPlanner`), also what ``scripts/reachability_map.py``
+    measures. It stops short of the object's axis as far as the fingertips need to pass in
+    front of the neighbours behind it (:func:`~tamp.task.hand.grasp_backoff`). It is solved
+    with the hand at ``checkers.preshape`` (the fitted opening); closing moves the
+    fingertips, which near the back wall can then touch it. Then the grasp is taken a little
+    further from the wall (more backoff), up to :data:`BACK_CLEARANCE_STEPS`.
+
+    Parameters
+    ----------
+    arm : Arm
+        Its world, settings (grasp, IK) and random generator (IK restarts) are used.
+    scene : Scene
+        The observed scene: the back wall and the neighbours behind ``obj``.
+    obj : SceneObject
+        The object to grasp, where it stands.
+    phi : float
+        World pull-out direction (rad).
+    q_start : array_like
+        The arm's configuration (rad): the first IK seed, then home.
+    checkers : Checkers
+        The pick's checkers for ``obj`` (``free``, ``touching``, ``holding``,
+        ``pulling_lift``).
+    hand : HandModel
+        The footprint for the stop-short when the hand comes in with the named preshape.
+
+    Returns
+    -------
+    (GraspPoses, GraspIK or None)
+        The last poses tried, and their IK, or None when no step gave a closable grasp.
+    """
+    settings = arm.settings
+    poses, ik = None, None
+    opening = checkers.preshape
+    fitted = opening != arm.world.robot.finger_preshape
+    min_backoff = min(grasp_backoff(scene, obj.id, phi,
+                                    _hand_at(arm, hand, opening, obj.radius) if fitted
+                                    else hand),
+                      settings.grasp.max_backoff)
+    # the back-wall rule reads the fingertips of the opening the hand comes in with
+    tips = fingertip_points(arm.world.robot, opening) if fitted else settings.grasp.fingertips
+    for extra in BACK_CLEARANCE_STEPS:
+        grasp = replace(settings.grasp, back_clearance=settings.grasp.back_clearance + extra,
+                        max_backoff=settings.grasp.max_backoff + extra, fingertips=tips)
+        poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp,
+                            min_backoff=min_backoff)
+        ik = solve_grasp_ik(arm.world, poses, obj.id, approach_checker=checkers.free,
+                            grasp_checker=checkers.touching,
+                            retreat_checker=checkers.holding, rng=arm.rng,
+                            seeds=(q_start, arm.home), options=settings.ik)
+        if ik is None:
+            return poses, None
+        held = HeldObject(obj.id, poses.grasp_from_object)
+        if checkers.pulling_lift.is_valid(ik.grasp.q, held):
+            return poses, ik
+        if poses.backoff == min_backoff and extra > 0.0:
+            break  # not a back-wall case: more clearance changes nothing
+    return poses, None
+
+
+def _hand_at(arm: Arm, hand: HandModel, opening: tuple[float, ...], radius: float
+             ) -> HandModel:
+    """The footprint of the hand opened to ``opening``, for the grasp's stop-short.
+
+    Narrower fingers reach further beyond the object's axis than the preshaped ones, so
+    the stop-short that clears a neighbour behind the object is reckoned with the fingers
+    the hand really comes in with (measured on the URDF, margin included).
+    """
+    f = footprint(arm.world.robot, opening, arm.settings.margin)
+    return HandModel("robot", radii=(radius,), half_width=(f.half_width,),
+                     reach=(f.reach,), closed_half_width=(f.closed_half_width,),
+                     closed_reach=(f.closed_reach,), palm_half_width=f.palm_half_width,
+                     stop_short=hand.stop_short)
 
 
 class PickPlanner:
@@ -159,55 +238,8 @@ class PickPlanner:
     # ----------------------------------------------------------------- the grasp
     def _closable_grasp(self, obj: SceneObject, phi: float, q_start, checkers: Checkers
                         ) -> tuple[GraspPoses, GraspIK | None]:
-        """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
-
-        The grasp stops short of the object's axis as far as the fingertips need to pass in
-        front of the neighbours behind it (:func:`~tamp.task.hand.grasp_backoff`). It is
-        solved with the hand preshaped; closing moves the fingertips, which near the back wall
-        can then touch it. Then the grasp is taken a little further from the wall (more
-        backoff), up to :data:`BACK_CLEARANCE_STEPS`.
-        """
-        arm, scene = self.arm, self._scene
-        settings = arm.settings
-        poses, ik = None, None
-        opening = checkers.preshape
-        fitted = opening != arm.world.robot.finger_preshape
-        min_backoff = min(grasp_backoff(scene, obj.id, phi,
-                                        self._hand_at(opening, obj.radius) if fitted
-                                        else self.hand),
-                          settings.grasp.max_backoff)
-        # the back-wall rule reads the fingertips of the opening the hand comes in with
-        tips = fingertip_points(arm.world.robot, opening) if fitted else settings.grasp.fingertips
-        for extra in BACK_CLEARANCE_STEPS:
-            grasp = replace(settings.grasp, back_clearance=settings.grasp.back_clearance + extra,
-                            max_backoff=settings.grasp.max_backoff + extra, fingertips=tips)
-            poses = grasp_poses((obj.x, obj.y), obj.radius, obj.height, phi, scene, grasp,
-                                min_backoff=min_backoff)
-            ik = solve_grasp_ik(arm.world, poses, obj.id, approach_checker=checkers.free,
-                                grasp_checker=checkers.touching,
-                                retreat_checker=checkers.holding, rng=arm.rng,
-                                seeds=(q_start, arm.home), options=settings.ik)
-            if ik is None:
-                return poses, None
-            held = HeldObject(obj.id, poses.grasp_from_object)
-            if checkers.pulling_lift.is_valid(ik.grasp.q, held):
-                return poses, ik
-            if poses.backoff == min_backoff and extra > 0.0:
-                break  # not a back-wall case: more clearance changes nothing
-        return poses, None
-
-    def _hand_at(self, opening: tuple[float, ...], radius: float) -> HandModel:
-        """The footprint of the hand opened to ``opening``, for the grasp's stop-short.
-
-        Narrower fingers reach further beyond the object's axis than the preshaped ones, so
-        the stop-short that clears a neighbour behind the object is reckoned with the fingers
-        the hand really comes in with (measured on the URDF, margin included).
-        """
-        f = footprint(self.arm.world.robot, opening, self.arm.settings.margin)
-        return HandModel("robot", radii=(radius,), half_width=(f.half_width,),
-                         reach=(f.reach,), closed_half_width=(f.closed_half_width,),
-                         closed_reach=(f.closed_reach,), palm_half_width=f.palm_half_width,
-                         stop_short=self.hand.stop_short)
+        assert self._scene is not None, "observe() a scene before planning"
+        return closable_grasp(self.arm, self._scene, obj, phi, q_start, checkers, self.hand)
 
     def _objects_in_the_way(self, poses: GraspPoses, object_id: str, q_start,
                             checkers: Checkers) -> tuple[str, ...]:
