@@ -21,7 +21,7 @@ def _load(name: str) -> ModuleType:
     return module
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def load_script() -> Callable[[str], ModuleType]:
     """Import a file of ``scripts/`` by name (they are not a package)."""
     return _load

@@ -112,6 +112,9 @@ def test_mount_yaw_turns_the_base(world):
         base = turned.link_pose("base_link")
         np.testing.assert_allclose(base[:3, 0], [0.0, 1.0, 0.0], atol=1e-9)
         assert base[2, 3] == pytest.approx(-0.3)
+        # the yaw turns the base about its own axis: it still stands at the scene's robot.base
+        np.testing.assert_allclose(base[:2, 3], SCENE.robot.base, atol=1e-9)
+        assert turned.robot_base.position[:2] == pytest.approx(SCENE.robot.base)
 
 
 def test_home_hand_is_outside_the_shelf_and_off_the_staging_table(world):
