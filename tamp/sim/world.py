@@ -29,12 +29,42 @@ The arm reaches into the shelf from below, with the elbow outside the opening, s
 enters under the 0.30 m ceiling with a horizontal hand, and a pull-out towards the base (which
 stands only 0.2 m in front of the opening) passes the hand above the robot's own shoulder.
 With the shoulder at floor height the elbow has to rise into the ceiling for deep grasps.
-The reachability map (``scripts/reachability_map.py``, 7318 grasps) chose the height: solved
-95.2 % at -0.40 m, 96.0 % at -0.45 m and 95.9 % at -0.50 m on the full map before grasps
-near the back wall were shortened (:mod:`tamp.motion.grasps`), and 98.8 % at -0.45 m against
-98.4 % at -0.475 m on every 7th grasp after; coarse runs put -0.55 m lower still. The full
-map at -0.45 m, as shipped: 99.03 % (71 misses: oblique grasps in the back corners, inward
-directions at the front corners).
+The reachability map (``scripts/reachability_map.py``) chose the height. It asks for the
+grasp the executor's pick plans (the hand opened to fit a lone 7.5 cm cylinder, the pick's
+checkers and back-wall steps) over a 2 cm grid of the object area and every 5 deg direction of
+the robot hand's 70 deg cone that the side walls leave the hand's corridor: 8005 grasps, 275
+of them in the back-left corner (x < 0.25 m, y > 0.40 m). Every 5th grasp, by mount:
+
+============  =========  ======  =================  ==============
+height (m)    yaw (deg)  solved  back-left (of 56)  median per grasp
+============  =========  ======  =================  ==============
+-0.35         0          72.6 %  0.0 %              22 ms
+-0.40         0          97.5 %  91.1 %             21 ms
+-0.425        0          97.9 %  91.1 %             22 ms
+-0.45         0          98.2 %  91.1 %             23 ms
+-0.475        0          98.1 %  91.1 %             --
+-0.50         0          98.1 %  91.1 %             25 ms
+-0.55         0          89.6 %  73.2 %             30 ms
+-0.45         90, 180    98.2 %  91.1 %             --
+============  =========  ======  =================  ==============
+
+(The machine was shared: times marked -- were inflated by other work.) At -0.35 m no grasp of
+the back-left corner is solved, and at -0.55 m the grasps start to fail again. Yaw changes
+nothing: joint 1 turns +-2 pi, so a yaw only shifts joint 1 (the same misses, one for one).
+Between -0.40 and -0.50 m the misses are the hand's and the task's geometry, not the mount's,
+and no IK budget removes them (400 random seeds instead of 40 solve none): oblique grasps of
+objects against the back wall that would have to stop short by more than the side grasp's 30 mm
+(up to 50 mm) for the fingertips to clear the wall; shallow pull-outs near the front (40-70 deg
+off the base bearing) whose retreat, 0.3-0.6 m long, leaves the hand pointing back at the robot
+(no IK solution at all); and pre-grasps near the front edge where the forearm meets the floor.
+
+The full map at -0.45 m, yaw 0: 98.30 % (136 misses of 8005; 25 ms median per grasp); the back-
+left corner 94.55 % (260 of its 275 grasps: every one the hand's geometry allows). The misses:
+30 oblique grasps (15-25 deg) against the back wall beyond the 30 mm stop-short (all 15 of the
+back-left corner's), 64 retreats of shallow pull-outs (40-70 deg) from the three front rows,
+and 42 pre-grasps or grasps within 0.14 m of the front where the forearm meets the floor or the
+hand a side wall's front edge. The issue's 99.5 % is not reached by any mount (docs/design.md,
+"Mount").
 """
 
 from __future__ import annotations
