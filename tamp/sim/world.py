@@ -50,21 +50,22 @@ height (m)    yaw (deg)  solved  back-left (of 56)  median per grasp
 
 (The machine was shared: times marked -- were inflated by other work.) At -0.35 m no grasp of
 the back-left corner is solved, and at -0.55 m the grasps start to fail again. Yaw changes
-nothing: joint 1 turns +-2 pi, so a yaw only shifts joint 1 (the same misses, one for one).
-Between -0.40 and -0.50 m the misses are the hand's and the task's geometry, not the mount's,
-and no IK budget removes them (400 random seeds instead of 40 solve none): oblique grasps of
-objects against the back wall that would have to stop short by more than the side grasp's 30 mm
-(up to 50 mm) for the fingertips to clear the wall; shallow pull-outs near the front (40-70 deg
-off the base bearing) whose retreat, 0.3-0.6 m long, leaves the hand pointing back at the robot
-(no IK solution at all); and pre-grasps near the front edge where the forearm meets the floor.
+nothing: joint 1 turns +-2 pi, so a yaw only shifts joint 1 (the same counts, by pose). Between
+-0.40 and -0.50 m the misses are the hand's and the task's geometry, not the mount's, and no IK
+budget removes them (400 random seeds instead of 40 solve none of the 29 misses of every 5th
+grasp): oblique grasps of objects against the back wall that would have to stop short by more
+than the side grasp's 30 mm (up to 50 mm) for the fingertips to clear the wall; shallow
+pull-outs near the front (40-70 deg off the base bearing) whose retreat, 0.3-0.6 m long, leaves
+the hand pointing back at the robot (mostly no IK solution at all); and pre-grasps near the
+front edge where the forearm meets the floor.
 
-The full map at -0.45 m, yaw 0: 98.30 % (136 misses of 8005; 25 ms median per grasp); the back-
-left corner 94.55 % (260 of its 275 grasps: every one the hand's geometry allows). The misses:
-30 oblique grasps (15-25 deg) against the back wall beyond the 30 mm stop-short (all 15 of the
-back-left corner's), 64 retreats of shallow pull-outs (40-70 deg) from the three front rows,
-and 42 pre-grasps or grasps within 0.14 m of the front where the forearm meets the floor or the
-hand a side wall's front edge. The issue's 99.5 % is not reached by any mount (docs/design.md,
-"Mount").
+The full map at -0.45 m, yaw 0: 98.30 % (136 misses of 8005; 25 ms median per grasp); the
+back-left corner 94.55 % (260 of its 275 grasps: all 257 within the 30 mm stop-short, and 3 of
+the 18 beyond it). The misses: 30 oblique grasps (15-25 deg) against the back wall beyond the
+30 mm stop-short (all 15 of the back-left corner's), 64 retreats of shallow pull-outs (40-70
+deg) from the three front rows, and 42 pre-grasps or grasps within 0.14 m of the front where
+the forearm meets the floor or the hand a side wall's front edge. The issue's 99.5 % is not
+reached by any mount (docs/design.md, "Mount").
 """
 
 from __future__ import annotations
