@@ -127,6 +127,15 @@ def test_a_flanked_object_is_freed_by_pulling_one_neighbour_out_at_a_slant() -> 
     assert _pickable(scene.without({first.object}), "t", picks[1].phi)
 
 
+def test_a_pinned_neighbour_is_never_picked_and_the_search_works_around_it() -> None:
+    scene = flanked()
+    first = hand_clearing(scene, "t")[0].object
+    other = "right" if first == "left" else "left"
+    around = hand_clearing(scene, "t", pinned=(first,))
+    assert around is not None and around[0].object == other and around[-1].object == "t"
+    assert hand_clearing(scene, "t", pinned=("left", "right")) is None
+
+
 @pytest.mark.parametrize("seed", range(8))
 def test_every_pick_of_a_sequence_is_clear_at_its_turn_and_none_shorter_exists(seed) -> None:
     scene = generate(GeneratorOptions(n=6), seed)

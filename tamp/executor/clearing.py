@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,7 +109,8 @@ def _clear_direction(table: _Table, i: int, present: np.ndarray
 def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
                   walls: bool = True, hand: HandModel = PRESHAPED,
                   max_picks: int = 12, max_states: int = 20000,
-                  excluded: Mapping[str, Sequence[float]] | None = None
+                  excluded: Mapping[str, Sequence[float]] | None = None,
+                  pinned: Collection[str] = ()
                   ) -> tuple[HandPick, ...] | None:
     """The fewest picks, under the hand's footprint, after which ``object_id`` can be grasped.
 
@@ -132,6 +133,9 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
     excluded : mapping of str to sequence of float, optional
         World directions (rad) per object that do not count, each with the
         :data:`EXCLUDED_HALF_WIDTH` around it (directions the arm was found not to reach).
+    pinned : collection of str
+        Objects never picked (the arm reached none of their directions): the sequence must
+        work around them.
 
     Returns
     -------
@@ -158,7 +162,7 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
         if depth + 1 >= max_picks:
             continue
         for j in np.flatnonzero(present):
-            if j == target:
+            if j == target or ids[j] in pinned:
                 continue
             after = present.copy()
             after[j] = False

@@ -372,6 +372,8 @@ class RoundPolicy:
         elif failure.unreachable and self._unreachable:
             kind = RecoveryKind.REACH_BLOCKED
             blocker = self._clearing_pick(decision.object)
+            if blocker is None and decision.object != self.scene.target:
+                blocker = self._around_pick(decision.object)
         if blocker is not None and kind is not None:
             how = " (footprint search)" if blocker.note == HAND_CLEARING else ""
             self.recoveries.append(Recovery(
@@ -408,6 +410,23 @@ class RoundPolicy:
         if picks is None or len(picks) < 2 or picks[0].object in self.tried:
             return None
         if picks[0].object in self.history.relocated:
+            return None  # put down inside the shelf already: moving it again would loop
+        i = layout.index(picks[0].object)
+        return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
+                              free_intervals(layout, i, layout.all_present()), HAND_CLEARING,
+                              picks[0].slide)
+
+    def _around_pick(self, object_id: str) -> Decision | None:
+        """The first pick of the fewest that free the target without ``object_id``, which
+        the arm reaches in none of the directions tried (footprint search, ``object_id``
+        pinned). ``None`` if there is none, or it was tried this round."""
+        scene, layout = self.scene, self.layout
+        half = self.options.hand.half_angle_deg(scene.robot.approach_half_angle_deg)
+        picks = hand_clearing(scene, scene.target, half_angle_deg=half, hand=self.options.hand,
+                              pinned=(object_id,))
+        if picks is None or picks[0].object in self.tried:
+            return None
+        if picks[0].object in self.history.relocated and len(picks) > 1:
             return None  # put down inside the shelf already: moving it again would loop
         i = layout.index(picks[0].object)
         return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
