@@ -167,3 +167,19 @@ def test_tamp_show_labels_a_planned_slide_and_pull(tmp_path) -> None:
     with matplotlib.rc_context({"svg.fonttype": "none"}):
         text = draw_plan(scene, straight, tmp_path / "disc.svg").read_text()
     assert "slide-and-pull" not in text
+
+
+def test_a_planned_slide_is_tried_first_and_when_out_of_reach_the_neighbour_moves() -> None:
+    # gen n=4 seed 18: the target against the back wall, a neighbour in front of it; the task
+    # layer plans a slide-and-pull at a steep slant the arm does not reach, so the footprint
+    # search, slides of the target left out, relocates the neighbour and the target goes
+    # straight out
+    from tamp.generator import GeneratorOptions, generate
+
+    scene = generate(GeneratorOptions(n=4), 18)
+    first = plan(scene, "vfh", HAND).decisions[0]
+    assert first.object == scene.target and first.slide is not None
+    result = run_episode(scene, EpisodeOptions(physics=False, seed=18))
+    assert result.success, result.failure_reason
+    assert result.relocations == ("o1",) and result.slides == 0
+    assert any(r.kind == "reach_blocked" for r in result.recoveries)

@@ -63,7 +63,8 @@ class _Table:
 
 
 def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
-           excluded: Mapping[str, Sequence[float]]) -> _Table:
+           excluded: Mapping[str, Sequence[float]], straight_only: Collection[str] = ()
+           ) -> _Table:
     base_x, base_y = scene.robot.base
     offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
     phis, hits, slides = [], [], []
@@ -84,7 +85,7 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
             hit = needed_backoff(scene, obj.id, candidates, hand) > hand.stop_short
             row[np.arange(len(scene.objects)) != i] = hit
         ways: tuple[Slide | None, ...] = (None,) * candidates.size
-        if layout is not None:
+        if layout is not None and obj.id not in straight_only:
             table = slide_table(layout, i)
             kept = np.ones(len(table.slides), dtype=bool)
             if avoid.size:
@@ -110,7 +111,7 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
                   walls: bool = True, hand: HandModel = PRESHAPED,
                   max_picks: int = 12, max_states: int = 20000,
                   excluded: Mapping[str, Sequence[float]] | None = None,
-                  pinned: Collection[str] = ()
+                  pinned: Collection[str] = (), straight_only: Collection[str] = ()
                   ) -> tuple[HandPick, ...] | None:
     """The fewest picks, under the hand's footprint, after which ``object_id`` can be grasped.
 
@@ -136,6 +137,8 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
     pinned : collection of str
         Objects never picked (the arm reached none of their directions): the sequence must
         work around them.
+    straight_only : collection of str
+        Objects whose slide-and-pulls do not count (the arm was found not to reach them).
 
     Returns
     -------
@@ -145,7 +148,7 @@ def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
     """
     ids = [o.id for o in scene.objects]
     target = ids.index(object_id)
-    table = _table(scene, half_angle_deg, walls, hand, excluded or {})
+    table = _table(scene, half_angle_deg, walls, hand, excluded or {}, straight_only)
     start = np.ones(len(ids), dtype=bool)
     parent: dict[bytes, tuple[bytes, HandPick] | None] = {start.tobytes(): None}
     queue = deque([(start, 0)])

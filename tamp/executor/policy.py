@@ -174,7 +174,7 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
             inside = any(lo <= theta <= hi for lo, hi in free)
             keys.append((not inside, abs(theta - planned), theta))
             phis.append(phi)
-    if abs(planned) <= half + 1e-9:
+    if abs(planned) <= half + 1e-9 and decision.slide is None:
         keys.append((False, 0.0, planned))
         phis.append(float(wrap(phi0 + planned)))
     hits_along = hand_hits_along(scene, decision.object, phis, options.hand)
@@ -288,6 +288,7 @@ class RoundPolicy:
         self._k = 0
         self._blocked: PlanFailure | None = None
         self._unreachable: list[float] = []
+        self._slid = False  # a slide-and-pull of the current pick was out of reach
 
     def start(self) -> PickAction | None:
         """The first action of the round; ``None`` if the plan has no accessible pick."""
@@ -311,6 +312,7 @@ class RoundPolicy:
             self._blocked = failure
         if failure.unreachable:
             self._unreachable.append(self._directions.phis[self._k])
+            self._slid |= self._directions.slide(self._k) is not None
         if failure.stage in (Stage.IK, Stage.CARTESIAN, Stage.APPROACH):
             if self._k + 1 < len(self._directions.phis):
                 self._k += 1
@@ -356,6 +358,7 @@ class RoundPolicy:
             self._k = 0
             self._blocked = None
             self._unreachable = []
+            self._slid = False
             if self._directions.phis:
                 return self._action(self._directions.phis[0])
         return None
@@ -399,14 +402,16 @@ class RoundPolicy:
         """The first pick of the fewest that let the hand reach ``object_id`` (footprint search).
 
         Directions of ``object_id`` that already failed for want of IK do not count as a way
-        in. ``None`` when the footprint finds ``object_id`` clear already (the 3D checks saw
-        more than it does), finds no sequence, or its first pick was tried this round or was
-        relocated before.
+        in, nor, once one of its slide-and-pulls was out of reach, any of them (the arm reaches
+        few of the slants the walls close). ``None`` when the footprint finds ``object_id``
+        clear already (the 3D checks saw more than it does), finds no sequence, or its first
+        pick was tried this round or was relocated before.
         """
         scene, layout = self.scene, self.layout
         half = self.options.hand.half_angle_deg(scene.robot.approach_half_angle_deg)
         picks = hand_clearing(scene, object_id, half_angle_deg=half, hand=self.options.hand,
-                              excluded={object_id: tuple(self._unreachable)})
+                              excluded={object_id: tuple(self._unreachable)},
+                              straight_only=(object_id,) if self._slid else ())
         if picks is None or len(picks) < 2 or picks[0].object in self.tried:
             return None
         if picks[0].object in self.history.relocated:
