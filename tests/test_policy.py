@@ -156,15 +156,24 @@ def test_approach_blocked_with_the_footprint_blocked_everywhere_the_search_frees
     assert action.decision.note == HAND_CLEARING
 
 
-def test_other_object_and_planner_budget_a_failed_transit_sets_the_pick_aside() -> None:
+def test_a_failed_transit_tries_the_next_direction_then_sets_the_pick_aside() -> None:
     # two obstacles side by side in front of the target: both accessible, baseline takes both
     scene = scene_of(("t", 0.30, 0.42), ("a", 0.25, 0.20), ("b", 0.36, 0.20))
     policy = round_for(scene, method="baseline")
     first = policy.start()
     assert first.object in ("a", "b") and len(policy.queue) >= 1  # precondition
-    second = policy.after(failure(Stage.TRANSIT, first, reason="timeout"))
-    assert second is not None and second.object != first.object
-    assert kinds(policy) == [RecoveryKind.PLANNER_BUDGET, RecoveryKind.OTHER_OBJECT]
+    # another direction is another pre-grasp, so another goal for OMPL
+    action, tried = first, [first.phi]
+    while True:
+        action = policy.after(failure(Stage.TRANSIT, action, reason="timeout"))
+        assert action is not None
+        if action.object != first.object:
+            break
+        assert action.phi not in tried
+        tried.append(action.phi)
+    assert len(tried) > 1
+    assert kinds(policy) == ([RecoveryKind.IK_DIRECTION] * (len(tried) - 1)
+                             + [RecoveryKind.PLANNER_BUDGET, RecoveryKind.OTHER_OBJECT])
 
 
 def test_shelf_placement_is_recorded_when_the_plan_puts_the_obstacle_in_the_shelf() -> None:
@@ -185,7 +194,9 @@ def test_shelf_placement_is_recorded_when_the_plan_puts_the_obstacle_in_the_shel
 def test_a_target_whose_transit_fails_ends_the_episode_with_that_failure() -> None:
     scene = scene_of(("t", 0.30, 0.25))
     policy = round_for(scene)
-    assert policy.after(failure(Stage.TRANSIT, policy.start(), reason="timeout")) is None
+    action = policy.start()
+    while action is not None:  # every direction's transit fails
+        action = policy.after(failure(Stage.TRANSIT, action, reason="timeout"))
     assert policy.failure is not None
     assert policy.failure.kind == FailureKind.TRANSIT_FAILED
     assert policy.failure.object == "t"

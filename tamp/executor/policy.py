@@ -11,10 +11,11 @@ The rules, each recorded as a :class:`~tamp.executor.actions.Recovery` in the st
 it (docs/design.md, "Recovery policy"):
 
 - the plan's first pick that is accessible now comes first, along the task layer's direction;
-- ``ik_direction``: no verified IK, no smooth Cartesian line, or a hand blocked along that
-  direction: the next direction of :func:`directions` is tried (footprint-clear ones first,
-  inside the task layer's free interval first, nearest the planned one, at least
-  ``direction_step_deg`` apart; a direction whose transit or put-down fails is not retried);
+- ``ik_direction``: no verified IK, no smooth Cartesian line, a hand blocked along that
+  direction, or a transit OMPL did not plan to its pre-grasp: the next direction of
+  :func:`directions` is tried (footprint-clear ones first, inside the task layer's free
+  interval first, nearest the planned one, at least ``direction_step_deg`` apart; a direction
+  that failed is not retried);
 - ``approach_blocked``: the hand would hit a neighbour in every direction tried. The pick that
   frees it comes first: the first of the fewest footprint-clear picks that make the object
   graspable (:func:`~tamp.executor.clearing.hand_clearing`, "footprint search" in the record),
@@ -313,7 +314,9 @@ class RoundPolicy:
         if failure.unreachable:
             self._unreachable.append(self._directions.phis[self._k])
             self._slid |= self._directions.slide(self._k) is not None
-        if failure.stage in (Stage.IK, Stage.CARTESIAN, Stage.APPROACH):
+        # a transit OMPL could not plan ends at another pre-grasp when another direction is
+        # tried: the goal configuration changes with it
+        if failure.stage in (Stage.IK, Stage.CARTESIAN, Stage.APPROACH, Stage.TRANSIT):
             if self._k + 1 < len(self._directions.phis):
                 self._k += 1
                 phi = self._directions.phis[self._k]
