@@ -49,7 +49,7 @@ from tamp.executor.actions import (
     RecoveryKind,
     Stage,
 )
-from tamp.executor.clearing import hand_clearing
+from tamp.executor.clearing import HandPick, hand_clearing
 from tamp.executor.hand import PRESHAPED
 from tamp.executor.placement import PutDownSites
 from tamp.scene import Scene
@@ -247,6 +247,14 @@ def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
                     note=note, slide=slide)
 
 
+def _hand_pick(layout: Layout, pick: HandPick) -> Decision:
+    """The footprint search's pick as a recovery pick."""
+    i = layout.index(pick.object)
+    return _recovery_pick(layout, i, float(wrap(pick.phi - layout.phi0[i])),
+                          free_intervals(layout, i, layout.all_present()), HAND_CLEARING,
+                          pick.slide)
+
+
 class RoundPolicy:
     """The recovery policy for one observation: the actions to try, in order.
 
@@ -419,10 +427,7 @@ class RoundPolicy:
             return None
         if picks[0].object in self.history.relocated:
             return None  # put down inside the shelf already: moving it again would loop
-        i = layout.index(picks[0].object)
-        return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
-                              free_intervals(layout, i, layout.all_present()), HAND_CLEARING,
-                              picks[0].slide)
+        return _hand_pick(layout, picks[0])
 
     def _around_pick(self, object_id: str) -> Decision | None:
         """The first pick of the fewest that free the target without ``object_id``, which
@@ -436,10 +441,7 @@ class RoundPolicy:
             return None
         if picks[0].object in self.history.relocated and len(picks) > 1:
             return None  # put down inside the shelf already: moving it again would loop
-        i = layout.index(picks[0].object)
-        return _recovery_pick(layout, i, float(wrap(picks[0].phi - layout.phi0[i])),
-                              free_intervals(layout, i, layout.all_present()), HAND_CLEARING,
-                              picks[0].slide)
+        return _hand_pick(layout, picks[0])
 
     def _blocker_pick(self, blocking: tuple[str, ...]) -> Decision | None:
         """The pick that clears the way for a hand blocked by ``blocking``.
