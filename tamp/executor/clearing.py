@@ -62,6 +62,14 @@ class _Table:
     slides: tuple[tuple[Slide | None, ...], ...]  # (D_i,) per direction
 
 
+def _outside_bands(phis: np.ndarray, avoid: np.ndarray) -> np.ndarray:
+    """Mask of the directions ``phis`` farther than :data:`EXCLUDED_HALF_WIDTH` from every
+    direction of ``avoid`` (rad)."""
+    if not avoid.size:
+        return np.ones(phis.shape, dtype=bool)
+    return ~(np.abs(wrap(phis[:, None] - avoid[None, :])) < EXCLUDED_HALF_WIDTH).any(axis=1)
+
+
 def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
            excluded: Mapping[str, Sequence[float]], straight_only: Collection[str] = ()
            ) -> _Table:
@@ -76,9 +84,7 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
         keep = np.sin(around) < 0.0
         if walls:
             keep &= leaves_between_walls(scene, obj.id, around)
-        if avoid.size:
-            near = np.abs(wrap(around[:, None] - avoid[None, :])) < EXCLUDED_HALF_WIDTH
-            keep &= ~near.any(axis=1)
+        keep &= _outside_bands(around, avoid)
         candidates = around[keep]
         row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
         if candidates.size:
@@ -87,10 +93,7 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
         ways: tuple[Slide | None, ...] = (None,) * candidates.size
         if layout is not None and obj.id not in straight_only:
             table = slide_table(layout, i)
-            kept = np.ones(len(table.slides), dtype=bool)
-            if avoid.size:
-                near = np.abs(wrap(table.phis[:, None] - avoid[None, :])) < EXCLUDED_HALF_WIDTH
-                kept = ~near.any(axis=1)
+            kept = _outside_bands(table.phis, avoid)
             candidates = np.concatenate([candidates, table.phis[kept]])
             row = np.concatenate([row, table.blocked[kept].T], axis=1)
             ways += tuple(s for s, k in zip(table.slides, kept.tolist(), strict=True) if k)

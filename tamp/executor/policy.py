@@ -178,11 +178,13 @@ def directions(scene: Scene, layout: Layout, decision: Decision,
     if abs(planned) <= half + 1e-9 and decision.slide is None:
         keys.append((False, 0.0, planned))
         phis.append(float(wrap(phi0 + planned)))
-    hits_along = hand_hits_along(scene, decision.object, phis, options.hand)
+    # key: (hits, rank, distance from the planned direction, theta); rank 0 inside the free
+    # interval (or the planned slide), 1 outside it, 2 another slide
     grid: list[tuple[tuple, float, tuple[str, ...], Slide | None]] = [
-        ((len(hits), 0 if inside_first else 1, *key[1:]), phi, hits, None)
-        for key, phi, hits, inside_first in zip(keys, phis, hits_along,
-                                                [not k[0] for k in keys], strict=True)]
+        ((len(hits), int(outside), gap, theta), phi, hits, None)
+        for (outside, gap, theta), phi, hits
+        in zip(keys, phis, hand_hits_along(scene, decision.object, phis, options.hand),
+               strict=True)]
     grid += [((0, 0 if slide == decision.slide else 2, abs(theta - planned), theta), phi, (),
               slide) for theta, phi, slide in _free_slides(scene, layout, i, options.hand)]
     grid.sort(key=lambda g: g[0])
@@ -221,10 +223,8 @@ def _free_slides(scene: Scene, layout: Layout, i: int, hand: HandModel
     table = slide_table(layout, i)
     if table.empty:
         return []
-    present = layout.all_present()
-    free = ~(table.blocked & present[None, :]).any(axis=1)
     out, seen = [], set()
-    for k in np.flatnonzero(free).tolist():
+    for k in np.flatnonzero(table.free(layout.all_present())).tolist():
         phi = float(table.phis[k])
         theta = round(float(wrap(phi - layout.phi0[i])), 9)
         if theta not in seen:

@@ -32,10 +32,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tamp.scene import Scene
+from tamp.task.angles import wrap
 from tamp.task.hand import DISC, HandModel, hand_half_angles
-from tamp.task.slide import free_slide, slide_table
+from tamp.task.slide import build_tables, free_slide, slide_table
 
 #: A free interval narrower than this (rad) does not count: 1e-9 rad is 0.5 nm at 0.5 m.
 MIN_FREE_WIDTH = 1e-9
@@ -210,9 +212,8 @@ class Layout:
         else:
             rows = PairRows(world_xy, radius, phi0, corridor, hand)
             pairs = (PairView(rows, 0), PairView(rows, 1), PairView(rows, 2))
-        window = np.array([_open_window(x0, y0, c, scene.shelf.width, p, half_angle)
-                           for (x0, y0), c, p in zip(world_xy.tolist(), corridor.tolist(),
-                                                     phi0.tolist(), strict=True)]).reshape(-1, 2)
+        window = np.stack(open_windows(world_xy[:, 0], world_xy[:, 1], corridor,
+                                       scene.shelf.width, phi0, half_angle), axis=1)
         for a in (world_xy, radius, base_xy, phi0, window, corridor):
             a.flags.writeable = False
         return cls(ids=scene.ids, world_xy=world_xy, radius=radius, base_xy=base_xy,
@@ -252,11 +253,6 @@ def layout_for(scene: Scene, layout: Layout | None = None, hand: HandModel = DIS
     if not same:
         raise ValueError("the layout given was made from another scene")
     return layout
-
-
-def wrap(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles (rad) to [-pi, pi)."""
-    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def base_bearing(layout: Layout, i: int) -> float:
@@ -318,41 +314,37 @@ def obstacle_intervals(layout: Layout, i: int, present: np.ndarray
 
 def _wall_window(x0: float, y0: float, c: float, width: float, phi0: float
                  ) -> tuple[float, float]:
-    # Leftmost and rightmost free world directions, in (pi, 2pi); see wall_window.
-    phi_left = math.pi + min(math.atan2(y0, x0 - c), math.pi / 2)
-    phi_right = 2.0 * math.pi - min(math.atan2(y0, width - c - x0), math.pi / 2)
-    phi0 %= 2.0 * math.pi
-    return phi_left - phi0, phi_right - phi0
+    """:func:`open_windows`' wall bounds for one position, without the cone."""
+    lo, hi = open_windows(np.float64(x0), np.float64(y0), c, width, np.float64(phi0), math.inf)
+    return float(lo), float(hi)
 
 
-def _open_window(x0: float, y0: float, c: float, width: float, phi0: float, half_angle: float
-                 ) -> tuple[float, float]:
-    lo, hi = _wall_window(x0, y0, c, width, phi0)
-    return max(-half_angle, lo), min(half_angle, hi)
-
-
-def open_windows(x0: np.ndarray, y0: np.ndarray, c: float, width: float, phi0: np.ndarray,
+def open_windows(x0: ArrayLike, y0: ArrayLike, c: ArrayLike, width: float, phi0: ArrayLike,
                  half_angle: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`open_window` for many positions at once (the rule of :func:`wall_window`).
+    """The open windows of many positions at once: the cone intersected with the wall window.
+
+    The one place of the wall rule (:func:`wall_window` explains it): the leftmost and the
+    rightmost free world directions, in (pi, 2 pi), minus the direction to the base.
 
     Parameters
     ----------
-    x0, y0 : ndarray
+    x0, y0 : array_like
         Object centres (m).
-    c : float
-        Corridor half-width (m).
+    c : array_like
+        Corridor half-widths (m).
     width : float
         Shelf interior width (m).
-    phi0 : ndarray
+    phi0 : array_like
         World direction from each position to the robot base (rad).
     half_angle : float
-        The cone's half-angle (rad).
+        The cone's half-angle (rad); ``inf`` for the wall window alone.
 
     Returns
     -------
     (ndarray, ndarray)
         lo and hi of each window (approach frame of each position, rad); lo > hi when closed.
     """
+    x0, y0, c = np.asarray(x0, dtype=float), np.asarray(y0, dtype=float), np.asarray(c)
     phi_left = math.pi + np.minimum(np.arctan2(y0, x0 - c), math.pi / 2)
     phi_right = 2.0 * math.pi - np.minimum(np.arctan2(y0, width - c - x0), math.pi / 2)
     phi0 = np.mod(phi0, 2.0 * math.pi)
@@ -397,7 +389,9 @@ def trapped(layout: Layout) -> np.ndarray:
     """
     closed = layout.window[:, 1] - layout.window[:, 0] <= MIN_FREE_WIDTH
     if layout.hand.slide:
-        for i in np.flatnonzero(closed).tolist():
+        which = np.flatnonzero(closed).tolist()
+        build_tables(layout, which)  # one sweep for all of them
+        for i in which:
             closed[i] = slide_table(layout, i).empty
     return closed
 

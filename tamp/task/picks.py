@@ -12,6 +12,7 @@ from tamp.task.geometry import (
     in_intervals,
     preferred_direction,
     to_world_deg,
+    wrap,
 )
 from tamp.task.plan import Decision, Histogram
 from tamp.task.slide import free_slide
@@ -53,7 +54,7 @@ def pick(layout: Layout, i: int, present: np.ndarray, *, free: np.ndarray | None
         if found is None:
             raise PlanningBug(f"object {layout.ids[i]!r} picked while blocked")
         phi, slide = found
-        theta = float((phi - layout.phi0[i] + math.pi) % (2.0 * math.pi) - math.pi)
+        theta = float(wrap(phi - layout.phi0[i]))
     elif theta is None or not in_intervals(free, theta):
         theta = preferred_direction(free)
     present[i] = False

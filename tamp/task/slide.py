@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tamp.task.angles import wrap
 from tamp.task.hand import hand_half_angles
 
 if TYPE_CHECKING:  # geometry imports this module for its accessibility test
@@ -110,18 +111,22 @@ class SlideTable:
         return tuple(Slide(d, e) for d, e in zip(self.distances.tolist(), self.exits.tolist(),
                                                  strict=True))
 
+    def free(self, present: np.ndarray) -> np.ndarray:
+        """Mask of the candidates no object of ``present`` blocks, shape (K,)."""
+        return ~(self.blocked & present[None, :]).any(axis=1)
+
     def first_free(self, present: np.ndarray) -> int | None:
         """Index of the first candidate no present object blocks, or ``None``."""
         if self.empty:
             return None
-        free = ~(self.blocked & present[None, :]).any(axis=1)
+        free = self.free(present)
         k = int(np.argmax(free))
         return k if free[k] else None
 
 
 def _angle_in(theta: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Whether ``theta`` lies in the open circular interval ``centre +- half`` (rad)."""
-    return np.abs((theta - centre + math.pi) % (2.0 * math.pi) - math.pi) < half
+    return np.abs(wrap(theta - centre)) < half
 
 
 def slide_table(layout: Layout, i: int) -> SlideTable:
@@ -214,7 +219,7 @@ def _build(layout: Layout, objects: list[int]) -> list[SlideTable]:
     phi0_1 = np.arctan2(base_y - y1, base_x - x1)
     lo, hi = open_windows(x1, y1, c, width, phi0_1, layout.half_angle)
     keep = inside & (hi - lo > 2.0 * EXIT_INSET)
-    rel = (phi - phi0_1 + math.pi) % (2.0 * math.pi) - math.pi
+    rel = wrap(phi - phi0_1)
     exits = phi0_1 + np.minimum(np.maximum(rel, lo + EXIT_INSET), hi - EXIT_INSET)
     owner, index, theta, s, phi, x1, y1, exits = (
         a[keep] for a in (owner, index, theta, s, phi, x1, y1, exits))
@@ -233,7 +238,7 @@ def _build(layout: Layout, objects: list[int]) -> list[SlideTable]:
     dy = layout.world_xy[None, :, 1] - y1[:, None]
     gamma1 = hand_half_angles(full_depth, layout.radius[index][:, None], np.hypot(dx, dy),
                               layout.radius[None, :])
-    turn = (exits - phi + math.pi) % (2.0 * math.pi) - math.pi
+    turn = wrap(exits - phi)
     blocked |= _angle_in(np.arctan2(dy, dx), (phi + 0.5 * turn)[:, None],
                          gamma1 + 0.5 * np.abs(turn)[:, None])
     blocked[np.arange(index.size), index] = False
