@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Pose", "matrix_to_quaternion", "pose_matrix", "yaw_quaternion"]
+__all__ = ["Pose", "matrix_to_quaternion", "pose_matrix", "tilt_deg", "yaw_quaternion"]
 
 
 class Pose(NamedTuple):
@@ -78,3 +78,13 @@ def matrix_to_quaternion(rotation: ArrayLike) -> tuple[float, float, float, floa
 def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of a rotation by ``yaw`` (rad) about world z."""
     return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def tilt_deg(q_before: Sequence[float], q_after: Sequence[float]) -> float:
+    """Angle (deg) between a body's z axes at two orientations (xyzw quaternions)."""
+    def z_axis(q: Sequence[float]) -> np.ndarray:
+        x, y, z, w = q
+        return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+    c = float(np.clip(np.dot(z_axis(q_before), z_axis(q_after)), -1.0, 1.0))
+    return math.degrees(math.acos(c))

@@ -49,6 +49,9 @@ class Segment:
         to them before the motion starts (the pick's transit opens the hand to fit the object
         it goes to); ``release``: the hand opens to them. None: the hand stays as it is
         (``move``) or opens to the robot's named preshape (``release``).
+    contact : bool
+        The move touches objects on purpose (a push): it always steps physics, in
+        ``--kinematic`` mode too, since a push has no honest kinematic model.
     """
 
     kind: SegmentKind
@@ -58,3 +61,4 @@ class Segment:
     grasp_from_object: np.ndarray | None = field(default=None, compare=False)
     place_at: tuple[float, float, float] | None = None
     fingers: tuple[float, ...] | None = None
+    contact: bool = False

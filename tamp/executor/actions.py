@@ -21,6 +21,7 @@ from typing import Protocol
 from tamp.core.segment import Segment
 from tamp.executor.placement import PutDownSite
 from tamp.task.plan import Decision
+from tamp.task.push import Push
 from tamp.task.slide import Slide
 
 __all__ = [
@@ -31,6 +32,8 @@ __all__ = [
     "FailureKind",
     "PickAction",
     "PlanFailure",
+    "PushAction",
+    "PushRollout",
     "Recovery",
     "RecoveryKind",
     "Stage",
@@ -42,6 +45,8 @@ class ActionKind(StrEnum):
 
     PICK = "pick"
     """Grasp an object, pull it out, then deliver it home (target) or put it down."""
+    PUSH = "push"
+    """Push an object straight along the shelf floor (:mod:`tamp.executor.push`)."""
 
 
 class Stage(StrEnum):
@@ -61,6 +66,8 @@ class Stage(StrEnum):
     """OMPL found no path home after a put-down."""
     PLACEMENT = "placement"
     """No put-down site took the object."""
+    ROLLOUT = "rollout"
+    """A push's physics rollout moved, tipped or misplaced an object."""
 
 
 class FailureKind(StrEnum):
@@ -73,6 +80,7 @@ class FailureKind(StrEnum):
     TRANSFER_FAILED = "transfer_failed"
     RETURN_FAILED = "return_failed"
     PLACEMENT_FAILED = "placement_failed"
+    ROLLOUT_FAILED = "rollout_failed"
     STEP_LIMIT = "step_limit"
     """Too many picks without retrieving the target."""
     TARGET_LOST = "target_lost"
@@ -103,6 +111,8 @@ class RecoveryKind(StrEnum):
     """Every direction the hand clears is out of reach; a pick that frees another comes first."""
     SHELF_PLACEMENT = "shelf_placement"
     """No staging slot took the obstacle; it was put down inside the shelf."""
+    PUSH = "push"
+    """No order of grasps was found (or none worked): an object is pushed first."""
 
 
 @dataclass(frozen=True)
@@ -216,12 +226,62 @@ class PickAction:
 
 
 @dataclass(frozen=True)
+class PushAction:
+    """Push ``push.object`` as :class:`~tamp.task.push.Push` predicts.
+
+    Attributes
+    ----------
+    push : Push
+        The object, the hand's direction, the distance and the predicted ends.
+    """
+
+    push: Push
+
+    kind = ActionKind.PUSH
+
+    @property
+    def object(self) -> str:
+        return self.push.object
+
+    @property
+    def phi(self) -> float:
+        return self.push.phi
+
+    @property
+    def phi_deg(self) -> float:
+        return self.push.phi_deg
+
+
+@dataclass(frozen=True)
+class PushRollout:
+    """What the physics rollout of a push did on the planning world.
+
+    Attributes
+    ----------
+    ends : tuple of (str, float, float)
+        Every pushed object's world x, y after the rollout (m).
+    error_m : float
+        Largest distance between a pushed object's rollout end and its prediction (m).
+    tilt_deg : float
+        Largest tilt of a pushed object (deg).
+    others_m, others_deg : float
+        Largest shift (m) and tilt (deg) of an object not pushed.
+    """
+
+    ends: tuple[tuple[str, float, float], ...]
+    error_m: float
+    tilt_deg: float
+    others_m: float
+    others_deg: float
+
+
+@dataclass(frozen=True)
 class ActionPlan:
     """An action planned in full, ready to execute.
 
     Attributes
     ----------
-    action : PickAction
+    action : PickAction or PushAction
     segments : tuple[Segment, ...]
         Everything the robot does, in order.
     planner : str
@@ -231,18 +291,21 @@ class ActionPlan:
         Where the object is put down (``None``: delivered home).
     recoveries : tuple[Recovery, ...]
         Recoveries inside the plan: OMPL queries whose bigger-budget retry succeeded.
+    rollout : PushRollout | None
+        A push's physics rollout (``None`` for a pick).
     """
 
-    action: PickAction
+    action: PickAction | PushAction
     segments: tuple[Segment, ...]
     planner: str
     site: PutDownSite | None = None
     recoveries: tuple[Recovery, ...] = ()
+    rollout: PushRollout | None = None
 
 
 class ActionPlanner(Protocol):
     """Plans one kind of action on the planning world."""
 
-    def plan(self, action: PickAction) -> ActionPlan | PlanFailure:
+    def plan(self, action: PickAction | PushAction) -> ActionPlan | PlanFailure:
         """A full plan for ``action``, or why there is none."""
         ...

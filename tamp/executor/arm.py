@@ -168,8 +168,8 @@ class Arm:
         return JointMotion(retry, retried_after=first.reason)
 
     def line(self, start: np.ndarray, end: np.ndarray, q_start: np.ndarray,
-             checker: CollisionChecker, held: HeldObject | None = None, *, detour: bool = True
-             ) -> tuple[Trajectory, np.ndarray] | None:
+             checker: CollisionChecker, held: HeldObject | None = None, *, detour: bool = True,
+             speed: float | None = None) -> tuple[Trajectory, np.ndarray] | None:
         """A slow straight move of the grasp frame from ``start`` to ``end`` (4x4 poses).
 
         First a true Cartesian line: IK at every 1 cm, no joint jump, every waypoint checked.
@@ -186,13 +186,15 @@ class Arm:
         (Trajectory, ndarray) or None
             The timed move and the arm configuration at its end.
         """
-        return self.through((start, end), q_start, checker, held, detour=detour)
+        return self.through((start, end), q_start, checker, held, detour=detour, speed=speed)
 
     def through(self, key_poses: Sequence[np.ndarray], q_start: np.ndarray,
                 checker: CollisionChecker, held: HeldObject | None = None, *,
-                detour: bool = True) -> tuple[Trajectory, np.ndarray] | None:
+                detour: bool = True, speed: float | None = None
+                ) -> tuple[Trajectory, np.ndarray] | None:
         """:meth:`line` through several key poses: straight Cartesian moves joined end to end,
-        one timed trajectory (a slide-and-pull's slide, turn and pull)."""
+        one timed trajectory (a slide-and-pull's slide, turn and pull). ``speed``: the grasp
+        frame's speed (m/s; default the settings' ``approach_speed``)."""
         poses = [np.asarray(key_poses[0], dtype=float)]
         for a, b in zip(key_poses, key_poses[1:], strict=False):
             poses += cartesian_waypoints(a, b, CARTESIAN_STEP)[1:]
@@ -202,7 +204,7 @@ class Arm:
         if path is not None:
             positions = np.array([pose[:3, 3] for pose in poses])
             return (cartesian_trajectory(path, positions, self.world.robot.max_velocity_array,
-                                         self.settings.approach_speed), path[-1])
+                                         speed or self.settings.approach_speed), path[-1])
         if not detour:
             return None
         goal = self.ik(end, q_start, checker, held)

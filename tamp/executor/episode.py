@@ -15,6 +15,11 @@ Each round of the loop (docs/design.md, "The executor"):
    and record the step;
 5. repeat until the target is home.
 
+When the footprint search finds no order of grasps for the target, the task layer finds no
+plan, or no pick of the round could be planned, the round pushes an object instead
+(:mod:`tamp.executor.push_choice` chooses, :mod:`tamp.executor.push` plans and rolls it out
+in physics), then observes and plans again. Pushes are counted apart from picks.
+
 Planning never moves the executed world: the planners see only the planning world, a twin
 synchronised from each observation. An episode that cannot succeed ends with
 ``success = False`` and a typed failure; it never raises for a planning failure.
@@ -31,18 +36,25 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from tamp.core.pose import tilt_deg
 from tamp.executor.actions import (
     ActionPlan,
     EpisodeFailure,
     FailureKind,
     PickAction,
     PlanFailure,
+    PushAction,
+    Recovery,
+    RecoveryKind,
 )
 from tamp.executor.arm import Arm, MotionSettings
+from tamp.executor.clearing import hand_clearing
 from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
-from tamp.executor.result import Disturbance, EpisodeResult, Step
+from tamp.executor.push import PushPlanner
+from tamp.executor.push_choice import ranked_pushes
+from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.scenario import Event, Scenario, conflict
 from tamp.scene import Scene, SceneError
@@ -101,6 +113,10 @@ class EpisodeOptions:
         file's. The preshaped 3-finger hand spreads 74 mm to either side of the object's axis,
         far wider than the scene's r_g = 0.035 m disc; the executor's footprint search repairs
         the plans the disc makes (docs/design.md, "The hand's footprint").
+    max_pushes : int
+        Pushes an episode may make (0: none, grasps only).
+    push_tries : int
+        Ranked pushes planned (and rolled out) per round before the round gives up on pushing.
     """
 
     method: str = "vfh"
@@ -116,6 +132,8 @@ class EpisodeOptions:
     plan_hand: str = EPISODE_HAND
     hand: HandModel | None = None
     hand_radius: float | None = None
+    max_pushes: int = 4
+    push_tries: int = 4
 
     def __post_init__(self) -> None:
         if self.plan_hand not in HAND_KINDS:
@@ -159,6 +177,10 @@ class _Episode:
         self.picker = PickPlanner(Arm(planning, options.motion,
                                       np.random.default_rng(options.seed)),
                                   Faults(*options.faults), hand)
+        self.pusher = PushPlanner(self.picker.arm)
+        self.pushes_left = options.max_pushes
+        self.refused_pushes: set[tuple[str, int]] = set()
+        self.push_errors: list[PushError] = []
         self.pending: list[Event] = list(scenario.events)
         self.applied: list[str] = []
         self.reference = {i: world.object_pose(i) for i in world.object_ids}
@@ -203,7 +225,7 @@ class _Episode:
         """Run to the end; return None on success or why the episode failed."""
         target = self.scene0.target
         while True:
-            if len(self.steps) >= self.options.max_picks:
+            if sum(s.kind == "pick" for s in self.steps) >= self.options.max_picks:
                 return EpisodeFailure(FailureKind.STEP_LIMIT, None,
                                       "too many picks without retrieving the target")
             self.apply_due_events()
@@ -220,17 +242,26 @@ class _Episode:
             if not self.initial_plan and plan.relocations:
                 self.initial_plan = plan.relocations
             if not plan.feasible:
+                if self._push(scene, t0, "the task layer finds no plan"):
+                    continue
                 self.planning_s += time.perf_counter() - t0
                 return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
+            if self.pushes_left and self._no_order(scene) and self._push(
+                    scene, t0, f"no order of grasps frees {target}"):
+                continue
             policy = RoundPolicy(scene, layout, plan,
                                  History(tuple(self.relocated), tuple(self.free_slots)),
                                  self.plan_for, self.policy_options)
             found = self._plan_round(scene, policy)
+            if found is None:
+                failure = policy.failure or EpisodeFailure(
+                    FailureKind.NO_CANDIDATE, None, "none of the plan's picks is accessible now")
+                if self._push(scene, t0, str(failure)):
+                    continue
+                self.planning_s += time.perf_counter() - t0
+                return failure
             plan_time_s = time.perf_counter() - t0
             self.planning_s += plan_time_s
-            if found is None:
-                return policy.failure or EpisodeFailure(
-                    FailureKind.NO_CANDIDATE, None, "none of the plan's picks is accessible now")
             policy.accept(found)
             self._execute(found, policy, plan, plan_time_s)
             if found.action.object == target:
@@ -245,6 +276,70 @@ class _Episode:
             return observed
         robot = replace(observed.robot, gripper_radius=self.options.hand_radius)
         return replace(observed, robot=robot)
+
+    # ---------------------------------------------------------------- pushes
+    def _cone_deg(self, scene: Scene) -> float:
+        return self.policy_options.hand.half_angle_deg(scene.robot.approach_half_angle_deg)
+
+    def _no_order(self, scene: Scene) -> bool:
+        """Whether the footprint search finds no order of grasps that frees the target."""
+        return hand_clearing(scene, scene.target, half_angle_deg=self._cone_deg(scene),
+                             hand=self.policy_options.hand) is None
+
+    def _push(self, scene: Scene, t0: float, why: str) -> bool:
+        """Plan the best push that holds in its rollout and run it; False if there is none.
+
+        ``t0`` is when the round's planning began (the push's step counts all of it)."""
+        if self.pushes_left <= 0:
+            return False
+        ranked = ranked_pushes(scene, scene.target, self.policy_options.hand,
+                               half_angle_deg=self._cone_deg(scene),
+                               skip=self.refused_pushes)
+        self.pusher.observe(scene)
+        recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
+        for push, picks in ranked[:self.options.push_tries]:
+            result = self.pusher.plan(PushAction(push))
+            self.refused_pushes.add((push.object, round(push.phi_deg)))
+            if isinstance(result, PlanFailure):
+                _log.debug("push refused: %s", result.detail)
+                recoveries.append(Recovery(RecoveryKind.PUSH, push.object, result.detail))
+                continue
+            plan_time_s = time.perf_counter() - t0
+            self.planning_s += plan_time_s
+            self.pushes_left -= 1
+            self._execute_push(result, picks, tuple(recoveries), plan_time_s)
+            return True
+        return False
+
+    def _execute_push(self, found: ActionPlan, picks: int, recoveries: tuple[Recovery, ...],
+                      plan_time_s: float) -> None:
+        action = found.action
+        assert isinstance(action, PushAction)
+        start = self.controller.time_s
+        for segment in found.segments:
+            self.interpreter.run(segment)
+        for name, x, y in action.push.moved:
+            before, now = self.reference[name], self.world.object_pose(name)
+            error = math.dist(now.position[:2], (x, y))
+            tilt = tilt_deg(before.orientation, now.orientation)
+            if error > 2 * self.options.disturbance_m or tilt > self.options.disturbance_deg:
+                self.push_errors.append(PushError(name, round(error, 4), round(tilt, 2)))
+            # from here on the object is judged from where the push left it
+            self.reference[name] = now
+        step = Step(
+            kind=action.kind, object=action.object,
+            is_target=action.object == self.scene0.target,
+            approach_deg=action.phi_deg, planned_deg=action.phi_deg,
+            planner=found.planner, plan_time_s=plan_time_s,
+            duration_s=self.controller.time_s - start, placed_at=None,
+            recoveries=recoveries, planned_object=None,
+            pushed=action.push.pushed, push_distance=action.push.distance)
+        self.steps.append(step)
+        _log.info("step %d: pushed %s %.0f mm along %.1f deg (order of %d picks after it)",
+                  len(self.steps), ", ".join(step.pushed), action.push.distance * 1000,
+                  (action.phi_deg + 180.0) % 360.0, picks)
+        if self.on_step is not None:
+            self.on_step(step)
 
     def _plan_round(self, scene: Scene, policy: RoundPolicy) -> ActionPlan | None:
         """Plan the policy's actions in turn; the first that works, or None."""
@@ -290,10 +385,12 @@ class _Episode:
 
     # ------------------------------------------------------------ reporting
     def disturbed(self) -> tuple[Disturbance, ...]:
-        """Objects that moved without being picked: more than 1 cm or 10 deg (by default).
+        """Objects that moved without being picked or pushed: more than 1 cm or 10 deg (by
+        default).
 
         An object that was picked (a relocated obstacle, the target) is judged by its pose
-        when the hand closed on it; every other object by its pose now.
+        when the hand closed on it; every other object by its pose now; both against where it
+        stood at the start, or where the last push that moved it left it.
         """
         out = []
         at_grasp = self.interpreter.at_grasp
@@ -305,20 +402,10 @@ class _Episode:
             else:
                 continue
             shift = math.dist(before.position[:2], after.position[:2])
-            tilt = _tilt_deg(before.orientation, after.orientation)
+            tilt = tilt_deg(before.orientation, after.orientation)
             if shift > self.options.disturbance_m or tilt > self.options.disturbance_deg:
                 out.append(Disturbance(object_id, round(shift, 4), round(tilt, 2)))
         return tuple(out)
-
-
-def _tilt_deg(q_before: tuple[float, ...], q_after: tuple[float, ...]) -> float:
-    """Angle (deg) between the object's z axes before and after."""
-    def z_axis(q: tuple[float, ...]) -> np.ndarray:
-        x, y, z, w = q
-        return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
-
-    c = float(np.clip(np.dot(z_axis(q_before), z_axis(q_after)), -1.0, 1.0))
-    return math.degrees(math.acos(c))
 
 
 def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = None, *,
@@ -365,7 +452,8 @@ def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = Non
             success=failure is None, failure=failure,
             relocations=tuple(episode.relocated), steps=tuple(episode.steps),
             execution_time_s=episode.controller.time_s, planning_time_s=episode.planning_s,
-            disturbed=episode.disturbed(), events_applied=tuple(episode.applied),
+            disturbed=episode.disturbed(), push_errors=tuple(episode.push_errors),
+            events_applied=tuple(episode.applied),
             initial_plan=episode.initial_plan, budget=options.motion.motion.budget)
     finally:
         if planning is not None:

@@ -18,11 +18,12 @@ class Step:
     Attributes
     ----------
     kind : ActionKind
-        ``pick`` (the only kind so far).
+        ``pick`` or ``push``.
     object : str
     is_target : bool
     approach_deg : float
-        World pull-out direction actually used (deg).
+        World pull-out direction actually used (deg); for a push, the direction the hand
+        leaves by (it pushes the opposite way).
     planned_deg : float
         The direction the task layer asked for (deg).
     planner : str
@@ -41,6 +42,10 @@ class Step:
     slide : Slide | None
         The slide-and-pull the object left by (:mod:`tamp.task.slide`); ``None`` for a
         straight pull-out along ``approach_deg``.
+    pushed : tuple[str, ...]
+        A push's moved objects, the one the hand meets first (empty for a pick).
+    push_distance : float | None
+        How far the hand pushed (m).
     """
 
     kind: ActionKind
@@ -56,6 +61,8 @@ class Step:
     recoveries: tuple[Recovery, ...] = ()
     planned_object: str | None = None
     slide: Slide | None = None
+    pushed: tuple[str, ...] = ()
+    push_distance: float | None = None
 
     @property
     def substituted(self) -> bool:
@@ -69,6 +76,15 @@ class Disturbance:
 
     object: str
     moved_m: float
+    tilted_deg: float
+
+
+@dataclass(frozen=True)
+class PushError:
+    """A pushed object that ended more than 2 cm from its prediction, or tipped."""
+
+    object: str
+    error_m: float
     tilted_deg: float
 
 
@@ -92,6 +108,7 @@ class EpisodeResult:
     execution_time_s: float
     planning_time_s: float
     disturbed: tuple[Disturbance, ...]
+    push_errors: tuple[PushError, ...] = ()
     events_applied: tuple[str, ...] = ()
     initial_plan: tuple[str, ...] = ()
     budget: str = "count"  # what stopped the OMPL searches: "count" (checks) or "wall" (s)
@@ -112,6 +129,11 @@ class EpisodeResult:
     def picks(self) -> int:
         """Grasps made, the target's included."""
         return sum(s.kind == ActionKind.PICK for s in self.steps)
+
+    @property
+    def pushes(self) -> int:
+        """Pushes made (not picks)."""
+        return sum(s.kind == ActionKind.PUSH for s in self.steps)
 
     @property
     def picks_substituted(self) -> int:
@@ -144,6 +166,7 @@ class EpisodeResult:
             "picks": self.picks,
             "picks_substituted": self.picks_substituted,
             "slides": self.slides,
+            "pushes": self.pushes,
             "recoveries": self.recovery_counts,
             "relocations": list(self.relocations),
             "initial_plan": list(self.initial_plan),
@@ -152,6 +175,7 @@ class EpisodeResult:
             "execution_time_s": round(self.execution_time_s, 3),
             "planning_time_s": round(self.planning_time_s, 3),
             "disturbed": [asdict(d) for d in self.disturbed],
+            "push_errors": [asdict(e) for e in self.push_errors],
             "events_applied": list(self.events_applied),
             "steps": [
                 {"kind": s.kind.value, "object": s.object, "target": s.is_target,
@@ -162,6 +186,9 @@ class EpisodeResult:
                  "placed_at": None if s.placed_at is None else [round(v, 4) for v in s.placed_at],
                  "placed_in": s.placed_in,
                  "slide": _slide_record(s.slide),
+                 "pushed": list(s.pushed),
+                 "push_distance_m": None if s.push_distance is None
+                 else round(s.push_distance, 4),
                  "recoveries": [r.to_json_dict() for r in s.recoveries]}
                 for s in self.steps
             ],

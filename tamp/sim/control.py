@@ -11,8 +11,9 @@ durations: the episode's simulated robot time.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -127,6 +128,23 @@ class Controller:
             self.time_s = start + t
             self._frame()
         self.time_s = start + duration
+
+    @contextmanager
+    def stepping_physics(self) -> Iterator[Controller]:
+        """Step physics inside the block whatever the mode (a push's contact moves).
+
+        Kinematic mode teleports: the arm and fingers hold where they are set, so the motors
+        start from there."""
+        if self.options.physics:
+            yield self
+            return
+        kinematic = self.options
+        self.options = replace(kinematic, physics=True)
+        self._finger_target = self.world.finger_q()
+        try:
+            yield self
+        finally:
+            self.options = kinematic
 
     def hold(self, seconds: float) -> None:
         """Keep the arm where it is for ``seconds`` (physics keeps stepping)."""

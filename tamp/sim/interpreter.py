@@ -40,7 +40,12 @@ class SegmentInterpreter:
             assert segment.trajectory is not None
             if segment.fingers is not None:
                 c.fingers(segment.fingers, seconds=c.reshape_seconds(segment.fingers))
-            c.follow(segment.trajectory)
+            if segment.contact:
+                with c.stepping_physics():
+                    c.follow(segment.trajectory)
+                    c.settle()
+            else:
+                c.follow(segment.trajectory)
             if segment.label == "withdraw" and self._released is not None:
                 c.hold_contacts(self._released, True)  # the hand is clear of it again
                 self._released = None

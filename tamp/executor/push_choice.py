@@ -1,0 +1,53 @@
+"""Which push to make: the one after which the footprint search finds the shortest order.
+
+Pure geometry on the observed :class:`~tamp.scene.Scene`. Every push the planar prediction
+vouches for (:func:`tamp.task.push.candidate_pushes`) is scored by the clearing search
+(:func:`~tamp.executor.clearing.hand_clearing`) on the scene it predicts: the fewest picks
+after which the object can be grasped. Pushes with no order are dropped; the rest are ranked by
+that count, then by the shorter push, then by the direction nearest the one to the base. The
+episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose rollout holds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+
+from tamp.executor.clearing import hand_clearing
+from tamp.scene import Scene
+from tamp.task.hand import HandModel
+from tamp.task.push import Push, PushOptions, candidate_pushes
+
+__all__ = ["ranked_pushes"]
+
+
+def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
+                  options: PushOptions | None = None, half_angle_deg: float = 70.0,
+                  skip: Collection[tuple[str, int]] = (), max_states: int = 3000
+                  ) -> list[tuple[Push, int]]:
+    """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
+
+    Parameters
+    ----------
+    scene : Scene
+    object_id : str
+        The object to make graspable (the target).
+    hand : HandModel
+        The robot hand of the clearing search.
+    options : PushOptions, optional
+    half_angle_deg : float
+        The clearing search's cone (deg).
+    skip : collection of (str, int)
+        ``(object, round(direction, deg))`` of pushes already tried and refused.
+    max_states : int
+        The clearing search's bound per candidate (keeps the search to a second at N = 20).
+    """
+    scored = []
+    for k, push in enumerate(candidate_pushes(scene, options)):
+        if (push.object, round(push.phi_deg)) in skip:
+            continue
+        order = hand_clearing(push.apply(scene), object_id, half_angle_deg=half_angle_deg,
+                              hand=hand, max_states=max_states)
+        if order is not None:
+            scored.append(((len(order), push.distance, k), push, len(order)))
+    scored.sort(key=lambda s: s[0])
+    return [(push, n) for _, push, n in scored]

@@ -1,0 +1,256 @@
+"""Pushes: an object slid straight along the shelf floor by the closed hand (pure geometry).
+
+Objects that touch, or stand a few millimetres apart, leave no room for a finger between
+them, so no grasp parts them. A push can: the closed hand comes in like a grasp, along -u
+(u = (cos phi, sin phi) is the pull-out direction of that grasp, inside the search cone and
+between the side walls), meets the object's front on the hand axis through its centre and moves
+on by ``distance`` into the shelf. A push through the centre of an upright object translates
+it; this is the planar quasi-static prediction :func:`predict` makes:
+
+- the pushed object ends ``distance`` further along -u;
+- an object it meets on the way joins the push when the contact is nearly head-on (its centre
+  within :attr:`PushOptions.group_cone_deg` of the push line); it moves on by what is left of
+  the distance, and may push others in turn. An oblique contact would turn the pushed object
+  aside, which the straight prediction cannot tell: such a push is not offered;
+- every pushed object must end clear of the walls and of every object not pushed, and the
+  closed hand's strip (the pusher, :attr:`PushOptions.pusher_half_width` to either side of its
+  axis) must meet no object but the pushed ones, from the front of the shelf to where it stops.
+
+The prediction is only a proposal: the executor rolls every push out in physics before it
+runs and rejects those that end elsewhere (docs/design.md, "Pushes").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tamp.scene import Scene, SceneObject
+from tamp.task.angles import wrap
+
+__all__ = ["Push", "PushOptions", "candidate_pushes", "predict"]
+
+
+@dataclass(frozen=True)
+class PushOptions:
+    """The push's geometry and the candidates searched (lengths in metres).
+
+    Attributes
+    ----------
+    pusher_half_width : float
+        Half-width of the pusher where it meets the objects, the collision margin included:
+        one finger held open and pointing down from a hand carried above the objects (the
+        JACO's thumb: 15.8 mm to its wider side, plus 3 mm).
+    palm_half_width : float
+        Half-width of the hand body above the objects (the JACO's palm: 50.1 mm, plus 3 mm).
+    palm_clearance_height : float
+        Objects up to this height (m) pass under the hand body; a taller one in the body's
+        strip blocks the push.
+    distances : tuple of float
+        Push distances tried.
+    direction_step_deg : float
+        Spacing of the push directions tried over the search cone (deg).
+    half_angle_deg : float
+        Half-angle of that cone around the direction to the robot base (deg).
+    group_cone_deg : float
+        A contact counts as head-on when the met object's centre lies within this angle of
+        the push line, seen from the pushing object's centre at contact (deg).
+    clearance : float
+        Gap a pushed object keeps from the walls and from objects not pushed at its end.
+    max_group : int
+        Most objects one push may move.
+    """
+
+    pusher_half_width: float = 0.019
+    palm_half_width: float = 0.0531
+    palm_clearance_height: float = 0.125
+    distances: tuple[float, ...] = (0.03, 0.06, 0.09)
+    direction_step_deg: float = 10.0
+    half_angle_deg: float = 70.0
+    group_cone_deg: float = 20.0
+    clearance: float = 0.005
+    max_group: int = 3
+
+    def __post_init__(self) -> None:
+        if self.pusher_half_width <= 0.0 or not self.distances or min(self.distances) <= 0.0:
+            raise ValueError("pusher_half_width and the distances must be positive")
+        if not 0.0 < self.direction_step_deg <= 90.0:
+            raise ValueError("direction_step_deg must be in (0, 90]")
+        if not 0.0 <= self.half_angle_deg < 90.0:
+            raise ValueError("half_angle_deg must be in [0, 90)")
+        if self.max_group < 1:
+            raise ValueError("max_group must be at least 1")
+
+
+@dataclass(frozen=True)
+class Push:
+    """One push and the planar prediction of where it leaves the objects.
+
+    Attributes
+    ----------
+    object : str
+        The object the hand pushes.
+    phi : float
+        World direction the hand leaves by (rad): it pushes along ``phi + pi``.
+    distance : float
+        How far the hand moves after meeting the object (m).
+    moved : tuple of (str, float, float)
+        Every pushed object (the one the hand meets first) and its predicted world x, y (m).
+    """
+
+    object: str
+    phi: float
+    distance: float
+    moved: tuple[tuple[str, float, float], ...]
+
+    @property
+    def pushed(self) -> tuple[str, ...]:
+        return tuple(name for name, _, _ in self.moved)
+
+    @property
+    def phi_deg(self) -> float:
+        return math.degrees(self.phi) % 360.0
+
+    def apply(self, scene: Scene) -> Scene:
+        """The scene with the pushed objects where the prediction puts them."""
+        at = {name: (x, y) for name, x, y in self.moved}
+        return Scene(scene.target, tuple(o.moved(*at[o.id]) if o.id in at else o
+                                         for o in scene.objects),
+                     scene.robot, scene.shelf, scene.safety_margin, scene.name,
+                     scene.source_dir)
+
+
+def _first_contact(p: np.ndarray, w: np.ndarray, q: np.ndarray, reach: float) -> float | None:
+    """Travel s >= 0 along w at which a disc at p meets a disc at q (centres ``reach``
+    apart at contact), or None when it passes by."""
+    delta = q - p
+    along = float(delta @ w)
+    side2 = float(delta @ delta) - along * along
+    if side2 >= reach * reach or along <= 0.0:
+        return None
+    return max(0.0, along - math.sqrt(reach * reach - side2))
+
+
+def _strip_clear(scene: Scene, start: np.ndarray, w: np.ndarray, end_along: float,
+                 half_width: float, skip: set[str]) -> bool:
+    """Whether the strip of ``half_width`` around the line through ``start`` along -w (to the
+    front), up to ``end_along`` along w, misses every object outside ``skip``."""
+    for o in scene.objects:
+        if o.id in skip:
+            continue
+        delta = np.array([o.x, o.y]) - start
+        along = float(delta @ w)
+        side = abs(float(delta[0] * w[1] - delta[1] * w[0]))
+        if side < half_width + o.radius and along - o.radius < end_along:
+            return False
+    return True
+
+
+def _inside(scene: Scene, x: float, y: float, radius: float, clearance: float) -> bool:
+    s = scene.shelf
+    keep = radius + clearance
+    return keep <= x <= s.width - keep and keep <= y <= s.depth - keep
+
+
+def _hand_between_walls(scene: Scene, start: np.ndarray, w: np.ndarray, end_along: float,
+                        half_width: float) -> bool:
+    """The pusher's axis keeps ``half_width`` from the side walls where it crosses the front
+    and where it stops (the axis is straight, so those are its nearest points)."""
+    if w[1] <= 0.0:
+        return False  # it must push into the shelf
+    tip = start + w * end_along
+    front_x = start[0] - start[1] * w[0] / w[1]
+    width = scene.shelf.width
+    return all(half_width <= x <= width - half_width for x in (front_x, float(tip[0])))
+
+
+def predict(scene: Scene, object_id: str, phi: float, distance: float,
+            options: PushOptions | None = None) -> Push | None:
+    """The planar prediction of pushing ``object_id`` along ``phi + pi`` by ``distance`` (m).
+
+    Returns
+    -------
+    Push or None
+        None when the prediction does not vouch for the push: the pusher's strip meets an
+        object not pushed or a side wall, a contact on the way is oblique, more than
+        :attr:`PushOptions.max_group` objects would move, or a pushed object would end
+        against a wall or another object.
+    """
+    options = options or PushOptions()
+    w = -np.array([math.cos(phi), math.sin(phi)])
+    objects = {o.id: o for o in scene.objects}
+    first = objects[object_id]
+    cone = math.radians(options.group_cone_deg)
+    moved: dict[str, np.ndarray] = {}
+    queue: list[tuple[SceneObject, float]] = [(first, distance)]
+    while queue:
+        obj, travel = queue.pop(0)
+        if obj.id in moved:
+            continue
+        p = np.array([obj.x, obj.y])
+        moved[obj.id] = p + w * travel
+        if len(moved) > options.max_group:
+            return None
+        for other in scene.objects:
+            if other.id in moved:
+                continue
+            q = np.array([other.x, other.y])
+            s = _first_contact(p, w, q, obj.radius + other.radius)
+            if s is None or s >= travel:
+                continue
+            normal = q - (p + w * s)
+            if math.acos(np.clip(normal @ w / np.linalg.norm(normal), -1.0, 1.0)) > cone:
+                return None
+            queue.append((other, travel - s))
+    start = np.array([first.x, first.y]) - w * first.radius
+    if not _hand_between_walls(scene, start, w, distance, options.pusher_half_width):
+        return None
+    if not _strip_clear(scene, start, w, distance, options.pusher_half_width, set(moved)):
+        return None
+    tall = {o.id for o in scene.objects if o.height <= options.palm_clearance_height}
+    if not _strip_clear(scene, start, w, distance, options.palm_half_width, tall | set(moved)):
+        return None
+    for name, (x, y) in moved.items():
+        obj = objects[name]
+        if not _inside(scene, x, y, obj.radius, options.clearance):
+            return None
+        for other in scene.objects:
+            if other.id in moved:
+                continue
+            gap = math.hypot(other.x - x, other.y - y) - other.radius - obj.radius
+            if gap < options.clearance:
+                return None
+    return Push(object_id, float(wrap(phi)), float(distance),
+                tuple((name, float(x), float(y)) for name, (x, y) in moved.items()))
+
+
+def candidate_pushes(scene: Scene, options: PushOptions | None = None,
+                     objects: Iterable[str] | None = None) -> list[Push]:
+    """Every push the prediction vouches for: each object (of ``objects``, default all) x the
+    directions of the cone x the distances, nearest the direction to the base first."""
+    options = options or PushOptions()
+    base_x, base_y = scene.robot.base
+    step = options.direction_step_deg
+    offsets = sorted((math.radians(k * step)
+                      for k in range(-int(options.half_angle_deg // step),
+                                     int(options.half_angle_deg // step) + 1)), key=abs)
+    out = []
+    for object_id in (scene.ids if objects is None else objects):
+        obj = scene.object(object_id)
+        phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
+        for offset in offsets:
+            for distance in options.distances:
+                push = predict(scene, object_id, phi0 + offset, distance, options)
+                if push is not None:
+                    out.append(push)
+    return out
+
+
+def nearest(scene: Scene, object_id: str, limit: float) -> Sequence[str]:
+    """Objects whose footprint comes within ``limit`` (m) of ``object_id``'s, itself first."""
+    obj = scene.object(object_id)
+    return [object_id] + [o.id for o in scene.objects if o.id != object_id and math.hypot(
+        o.x - obj.x, o.y - obj.y) - o.radius - obj.radius < limit]
