@@ -51,8 +51,9 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
     rows = [f"Mode: {mode}", "",
             "| N | method | episodes | success | disturbed | relocations mean (std) "
             "| execution time s mean (std) | median planning wall s | picks per episode "
-            "| picks substituted | slide-and-pulls per episode |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| picks substituted | slide-and-pulls per episode | pushes per episode "
+            "| push errors |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["n"], r["method"]) for r in records})
     for n, method in keys:
         group = [r for r in records if r["n"] == n and r["method"] == method]
@@ -68,12 +69,15 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
         per_episode = f"{picks / len(counted):.2f}" if counted else "-"
         slides = (f"{sum(r.get('slides', 0) for r in counted) / len(counted):.2f}"
                   if counted else "-")
+        pushes = (f"{sum(r.get('pushes', 0) for r in counted) / len(counted):.2f}"
+                  if counted else "-")
+        errors = sum(len(r.get("push_errors", [])) for r in group)
         rows.append(
             f"| {n} | {method} | {len(group)} | {100.0 * len(ok) / len(group):.0f} % "
             f"| {sum(r['disturbed'] or 0 for r in group)} "
             f"| {_mean_std([r['relocations'] for r in ok])} "
             f"| {_mean_std([r['execution_time_s'] for r in ok])} "
-            f"| {median} | {per_episode} | {substituted} | {slides} |")
+            f"| {median} | {per_episode} | {substituted} | {slides} | {pushes} | {errors} |")
     failures = [r for r in records if not r["success"]]
     if failures:
         rows += ["", "Failures:"]

@@ -291,6 +291,13 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
 
 def _step_lines(k: int, step: Any) -> str:
     """A step as printed the moment it is done: one line, then one per recovery."""
+    if step.kind == "push":
+        lines = [f"  step {k}: push {', '.join(step.pushed):<6} "
+                 f"{step.push_distance * 1000:.0f} mm along "
+                 f"{(step.approach_deg + 180.0) % 360.0:6.1f} deg  {step.duration_s:6.1f} s "
+                 f"robot, {step.plan_time_s:5.2f} s planning"]
+        lines += [f"      recovery {r.kind} ({r.object}): {r.detail}" for r in step.recoveries]
+        return "\n".join(lines)
     what = "target" if step.is_target else f"-> {step.placed_in} " \
         f"({step.placed_at[0]:.2f}, {step.placed_at[1]:.2f})"
     how = "" if step.slide is None else (f", slide {step.slide.distance * 100:.0f} cm then "
@@ -330,14 +337,19 @@ def _episode_summary(result: Any) -> str:
     if result.initial_plan and tuple(result.relocations) != tuple(result.initial_plan):
         lines.append(f"  executed relocations {list(result.relocations)} differ from the "
                      f"first plan's {list(result.initial_plan)} (replanned after each move)")
+    pushes = f", {result.pushes} pushes" if result.pushes else ""
     lines.append(f"{result.scene}: {status}; {len(result.relocations)} relocations "
-                 f"{list(result.relocations)}, execution {result.execution_time_s:.1f} s "
+                 f"{list(result.relocations)}{pushes}, execution {result.execution_time_s:.1f} s "
                  f"(robot time), planning {result.planning_time_s:.1f} s (wall)")
     if result.events_applied:
         lines.append("  events: " + "; ".join(result.events_applied))
     lines.append("  disturbed: " + (", ".join(f"{d.object} ({d.moved_m * 100:.1f} cm, "
                                               f"{d.tilted_deg:.0f} deg)"
                                               for d in result.disturbed) or "none"))
+    if result.push_errors:
+        lines.append("  push errors: " + ", ".join(
+            f"{e.object} ({e.error_m * 100:.1f} cm from its prediction, {e.tilted_deg:.0f} deg)"
+            for e in result.push_errors))
     return "\n".join(lines)
 
 
@@ -381,7 +393,8 @@ def _not_fired(scenario: Any, result: Any) -> list[str]:
 @click.option("--planner", default=None, help=_PLANNER_HELP)
 @click.option("--seed", type=click.IntRange(0), default=0, show_default=True,
               help="Episode seed (IK restarts, OMPL): the same seed gives the same episode.")
-@click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics.")
+@click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics, except "
+              "for pushes (a push has no honest kinematic model: it always steps physics).")
 @_budget_option
 @click.option("--time-limit", type=click.FloatRange(min=0.01),
               help="With --budget wall: OMPL budget per query (s, default 2); a failed query is "
@@ -432,7 +445,7 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("out/demo"), show_default=True,
               help="Folder for episode.gif and plan.png.")
-@click.option("--kinematic", is_flag=True, help="Skip physics (faster).")
+@click.option("--kinematic", is_flag=True, help="Skip physics (faster); pushes still step it.")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
 @click.option("--size", nargs=2, type=int, default=(640, 480), show_default=True,
               metavar="W H", help=_SIZE_HELP)
@@ -539,7 +552,9 @@ class _ListOptions(click.Command):
               default=("vfh", "baseline", "gaussian", "optimal"), show_default=True,
               help="Methods: --methods vfh baseline (or the flag repeated).")
 @click.option("--mode", type=click.Choice(["planar", "kinematic", "physics"]),
-              default="planar", show_default=True)
+              default="planar", show_default=True,
+              help="planar: the task layer alone; kinematic: teleport along the paths "
+                   "(pushes still step physics); physics: step pybullet throughout.")
 @_budget_option
 @click.option("--workers", type=click.IntRange(1), default=2, show_default=True,
               help="Local worker processes (unused with --cluster).")

@@ -208,7 +208,8 @@ def test_an_episode_job_runs_with_its_budget_and_records_it(monkeypatch) -> None
         seen.append(options.motion.motion)
         return SimpleNamespace(success=True, failure_reason=None, relocations=("o1",),
                                execution_time_s=1.0, planning_time_s=0.1, disturbed=(),
-                               picks=2, picks_substituted=0, recovery_counts={}, slides=0)
+                               picks=2, picks_substituted=0, recovery_counts={}, slides=0,
+                               pushes=0, push_errors=())
 
     monkeypatch.setattr(episode, "run_episode", fake_episode)
     for budget in BUDGETS:

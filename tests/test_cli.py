@@ -134,7 +134,8 @@ def test_run_json_says_who_chose_and_why_it_failed_in_typed_fields() -> None:
     assert result["picks"] == len(result["relocations"]) + 1 == len(result["steps"])
     assert result["picks_substituted"] == 0
     assert set(result["recoveries"]) == {"ik_direction", "planner_budget", "other_object",
-                                         "approach_blocked", "reach_blocked", "shelf_placement"}
+                                         "approach_blocked", "reach_blocked", "shelf_placement",
+                                         "push"}
     step = result["steps"][0]
     assert step["kind"] == "pick" and step["planned_object"] == step["object"]
     assert isinstance(step["recoveries"], list)

@@ -87,7 +87,8 @@ def test_with_no_staging_slot_the_obstacle_goes_into_the_shelf_and_the_target_co
 
 def test_when_neither_staging_nor_shelf_takes_the_obstacle_the_episode_says_placement() -> None:
     scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
-    options = EpisodeOptions(physics=False, staging_slots=0, policy=PolicyOptions(shelf_spots=0))
+    options = EpisodeOptions(physics=False, staging_slots=0, policy=PolicyOptions(shelf_spots=0),
+                             max_pushes=0)
     result = run_episode(scene, options)
     assert not result.success
     assert result.failure_reason.startswith("placement_failed: no staging slot or free spot")

@@ -147,8 +147,9 @@ def test_a_touching_pair_near_the_back_wall_is_solved_by_a_slide_and_pull_in_phy
     assert [s.slide is not None for s in result.steps] == [True]
 
 
-def test_without_the_slide_the_same_pair_cannot_be_retrieved() -> None:
-    result = run_episode(pair_scene(), EpisodeOptions(physics=False, hand=STRAIGHT_ONLY))
+def test_without_the_slide_the_same_pair_cannot_be_retrieved_by_grasps() -> None:
+    result = run_episode(pair_scene(), EpisodeOptions(physics=False, hand=STRAIGHT_ONLY,
+                                                      max_pushes=0))
     assert not result.success
     assert result.slides == 0
 

@@ -70,6 +70,8 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[
             "episodes": len(group),
             "success": len(ok) / len(group),
             "relocations": _stats([r["relocations"] for r in ok if r["relocations"] is not None]),
+            # records from before pushes existed made none
+            "pushes": _stats([r.get("pushes", 0) for r in ok]) if ok else None,
             "time": _stats([r["execution_time_s"] for r in ok
                             if r["execution_time_s"] is not None]),
             "planning": statistics.median(planning) if planning else None,
@@ -127,14 +129,16 @@ def markdown(records: list[dict[str, Any]]) -> str:
         head = "| method | " + " | ".join(f"N = {n}" for n in ns) + " |"
         rule = "|---" * (len(ns) + 1) + "|"
         for metric, title, digits in (("relocations", "Relocated obstacles", 2),
-                                      ("time", "Execution time (s, robot time)", 1)):
-            if metric == "time" and mode == "planar":
+                                      ("pushes", "Pushes (not counted as relocations)", 2),
+                                      ("time", "Execution time (s, robot time, pushes "
+                                               "included)", 1)):
+            if metric in ("time", "pushes") and mode == "planar":
                 continue
             lines += [f"## {title}, mode {mode}: mean (std)", "", head, rule]
             for m in methods:
                 cells = [_cell(summary.get((mode, m, n), {}).get(metric), digits) for n in ns]
                 lines.append(f"| {m} | " + " | ".join(cells) + " |")
-                if m in PAPER:
+                if m in PAPER and metric in PAPER[m]:
                     paper = [_cell(PAPER[m][metric].get(n), digits) for n in ns]
                     lines.append(f"| {m} (paper) | " + " | ".join(paper) + " |")
             lines.append("")

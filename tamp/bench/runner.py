@@ -310,6 +310,9 @@ def _run(job: Job) -> dict[str, Any]:
             "disturbed": len(episode.disturbed),
             "disturbed_detail": [f"{d.object}:{d.moved_m:.3f}m/{d.tilted_deg:.1f}deg"
                                  for d in episode.disturbed],
+            "pushes": episode.pushes,
+            "push_errors": [f"{e.object}:{e.error_m:.3f}m/{e.tilted_deg:.1f}deg"
+                            for e in episode.push_errors],
             **pick_fields(episode.picks, episode.picks_substituted, episode.recovery_counts,
                           episode.slides)}
 

@@ -2,9 +2,11 @@
 
 The pusher is one finger. The hand is rolled a quarter turn about its axis so that the
 thumb (the KG-3's finger 1, alone on its side) points down, held open while the other two
-close; the hand body travels above the objects (its axis :data:`HAND_ABOVE` over the tallest
-one the body's strip may pass) and only the open thumb reaches down between them, 26 mm wide
-where the closed fist is over 10 cm (docs/design.md, "Pushes"). A push of object o along
+close: 26 mm wide where the closed fist is over 10 cm (docs/design.md, "Pushes"). The thumb's
+tip goes :data:`TIP_HEIGHT` above the floor, so it meets the object low and does not tip it;
+where an object stands in the hand body's way (:attr:`~tamp.task.push.Push.over`), the hand
+is carried over the objects instead, its axis :data:`HAND_ABOVE` over the tallest.
+A push of object o along
 ``phi + pi`` by d (:class:`~tamp.task.push.Push`) is, from the current arm configuration:
 
 1. *transit* (OMPL) to the pre-push, the hand shaped as the pusher first;
@@ -42,7 +44,7 @@ from tamp.sim.collision import make_collision_fn
 from tamp.sim.control import Controller, ControlOptions
 from tamp.sim.interpreter import SegmentInterpreter
 
-__all__ = ["HAND_ABOVE", "PUSH_SPEED", "PushLimits", "PushPlanner", "pusher_fingers",
+__all__ = ["HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushLimits", "PushPlanner", "pusher_fingers",
            "world_from_pusher"]
 
 #: Speed of the pushing line (m/s); the limit is 5 cm/s.
@@ -50,6 +52,8 @@ PUSH_SPEED = 0.03
 #: Height of the hand axis above the objects the hand body passes over (m): the JACO's palm
 #: reaches 45.9 mm below its axis when rolled, plus the 3 mm margin and 6 mm to spare.
 HAND_ABOVE = 0.055
+#: Height of the thumb's tip above the floor in a low push (m).
+TIP_HEIGHT = 0.02
 #: How far in front of the object the approach begins (m).
 STANDOFF = 0.05
 #: Gap between the thumb and the object when the approach ends (m).
@@ -86,12 +90,12 @@ def pusher_fingers(robot: RobotConfig) -> tuple[float, ...]:
 
 
 @functools.lru_cache(maxsize=4)
-def _thumb_reach(robot: RobotConfig, fingers: tuple[float, ...]) -> float:
-    """How far the open thumb reaches beyond the grasp frame along the hand axis (m)."""
+def _thumb(robot: RobotConfig, fingers: tuple[float, ...]) -> tuple[float, float]:
+    """How far the open thumb reaches from the grasp frame (m): down (along the closing
+    direction, the hand rolled) and ahead (along the hand axis)."""
     geometry = hand_geometry(robot)
     thumb = [name for name in geometry.finger_links if name.startswith("finger_1")]
-    _, reach = geometry.extents(thumb or geometry.finger_links, fingers, 0.0)
-    return reach
+    return geometry.extents(thumb or geometry.finger_links, fingers, 0.0)
 
 
 def world_from_pusher(x: float, y: float, z: float, phi: float) -> np.ndarray:
@@ -135,10 +139,11 @@ class PushPlanner:
         free = make_collision_fn(world, margin=margin, fingers=fingers)
         pushing = make_collision_fn(world, margin=margin, fingers=fingers, ignore=touching)
         try:
-            height = max((o.height for o in scene.objects), default=obj.height) + HAND_ABOVE
+            down, ahead = _thumb(world.robot, fingers)
+            height = (max(o.height for o in scene.objects) + HAND_ABOVE if push.over
+                      else TIP_HEIGHT + down)
             u = np.array([math.cos(push.phi), math.sin(push.phi)])
-            front = np.array([obj.x, obj.y]) + u * (obj.radius + CONTACT_GAP
-                                                    + _thumb_reach(world.robot, fingers))
+            front = np.array([obj.x, obj.y]) + u * (obj.radius + CONTACT_GAP + ahead)
             at = [world_from_pusher(*(front + u * along), height, push.phi)
                   for along in (STANDOFF, 0.0, -push.distance)]
             pre, contact, end = at

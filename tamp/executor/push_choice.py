@@ -3,8 +3,10 @@
 Pure geometry on the observed :class:`~tamp.scene.Scene`. Every push the planar prediction
 vouches for (:func:`tamp.task.push.candidate_pushes`) is scored by the clearing search
 (:func:`~tamp.executor.clearing.hand_clearing`) on the scene it predicts: the fewest picks
-after which the object can be grasped. Pushes with no order are dropped; the rest are ranked by
-that count, then by the shorter push, then by the direction nearest the one to the base. The
+after which the object can be grasped. Pushes with no order are dropped; the rest are ranked low
+pushes first (the finger meets the object just above the floor; carried over the objects it
+meets it higher and tips most of them), then by that count, then by the shorter push, then by
+the direction nearest the one to the base. The
 episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose rollout holds.
 """
 
@@ -48,6 +50,6 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         order = hand_clearing(push.apply(scene), object_id, half_angle_deg=half_angle_deg,
                               hand=hand, max_states=max_states)
         if order is not None:
-            scored.append(((len(order), push.distance, k), push, len(order)))
+            scored.append(((push.over, len(order), push.distance, k), push, len(order)))
     scored.sort(key=lambda s: s[0])
     return [(push, n) for _, push, n in scored]

@@ -1,20 +1,27 @@
-"""Pushes: an object slid straight along the shelf floor by the closed hand (pure geometry).
+"""Pushes: an object slid straight along the shelf floor by one finger (pure geometry).
 
-Objects that touch, or stand a few millimetres apart, leave no room for a finger between
-them, so no grasp parts them. A push can: the closed hand comes in like a grasp, along -u
-(u = (cos phi, sin phi) is the pull-out direction of that grasp, inside the search cone and
-between the side walls), meets the object's front on the hand axis through its centre and moves
-on by ``distance`` into the shelf. A push through the centre of an upright object translates
-it; this is the planar quasi-static prediction :func:`predict` makes:
+Objects that touch, or stand a few millimetres apart, leave no room for the fingers beside
+them, so no grasp parts them. A push can. The hand holds one finger open and pointing down,
+the others closed, and comes in like a grasp, along -u (u = (cos phi, sin phi) is the
+pull-out direction of that grasp, inside the search cone and between the side walls); the
+finger meets the object's front on the push line through its centre and moves on by
+``distance`` into the shelf. The hand goes low, the finger's tip just above the floor, or,
+where an object stands in the hand body's way, over the objects. A push through the centre
+of an upright object translates it; this is the planar quasi-static prediction
+:func:`predict` makes:
 
 - the pushed object ends ``distance`` further along -u;
 - an object it meets on the way joins the push when the contact is nearly head-on (its centre
   within :attr:`PushOptions.group_cone_deg` of the push line); it moves on by what is left of
   the distance, and may push others in turn. An oblique contact would turn the pushed object
   aside, which the straight prediction cannot tell: such a push is not offered;
-- every pushed object must end clear of the walls and of every object not pushed, and the
-  closed hand's strip (the pusher, :attr:`PushOptions.pusher_half_width` to either side of its
-  axis) must meet no object but the pushed ones, from the front of the shelf to where it stops.
+- a pushed object must move away from every neighbour it touches (within
+  :attr:`PushOptions.touch_gap`) by at least :attr:`PushOptions.part_deg`: sliding along a
+  touching neighbour drags it, and the friction tips them;
+- every pushed object must end clear of the walls and of every object not pushed; the
+  pusher's strip (:attr:`PushOptions.pusher_half_width` to either side of its axis) must meet
+  no object but the pushed ones from the front of the shelf to where it stops, nor the hand
+  body's wider strip up to :attr:`PushOptions.palm_setback` short of that.
 
 The prediction is only a proposal: the executor rolls every push out in physics before it
 runs and rejects those that end elsewhere (docs/design.md, "Pushes").
@@ -42,13 +49,18 @@ class PushOptions:
     ----------
     pusher_half_width : float
         Half-width of the pusher where it meets the objects, the collision margin included:
-        one finger held open and pointing down from a hand carried above the objects (the
-        JACO's thumb: 15.8 mm to its wider side, plus 3 mm).
+        one finger held open and pointing down, its tip just above the floor (the JACO's
+        thumb: 15.8 mm to its wider side, plus 3 mm).
     palm_half_width : float
-        Half-width of the hand body above the objects (the JACO's palm: 50.1 mm, plus 3 mm).
+        Half-width of the hand body behind the finger (the JACO's palm: 50.1 mm, plus 3 mm).
+    palm_setback : float
+        How far the hand body's front stays behind the finger's tip along the push (the
+        JACO: 58.2 mm, less the margin): the body passes no nearer the pushed object, so the
+        neighbours beside it are safe from the body for pushes shorter than that.
     palm_clearance_height : float
-        Objects up to this height (m) pass under the hand body; a taller one in the body's
-        strip blocks the push.
+        Where an object stands in the hand body's strip, the hand is carried over the objects
+        instead (its finger then meets the pushed object higher up, which tips more of them):
+        only objects up to this height (m) pass under it.
     distances : tuple of float
         Push distances tried.
     direction_step_deg : float
@@ -62,17 +74,25 @@ class PushOptions:
         Gap a pushed object keeps from the walls and from objects not pushed at its end.
     max_group : int
         Most objects one push may move.
+    touch_gap : float
+        Neighbours nearer than this count as touching (m).
+    part_deg : float
+        Least angle between the push and the tangent of a touching neighbour (deg): the gap
+        must open.
     """
 
     pusher_half_width: float = 0.019
     palm_half_width: float = 0.0531
+    palm_setback: float = 0.055
     palm_clearance_height: float = 0.125
-    distances: tuple[float, ...] = (0.03, 0.06, 0.09)
+    distances: tuple[float, ...] = (0.03, 0.045, 0.06, 0.09)
     direction_step_deg: float = 10.0
     half_angle_deg: float = 70.0
     group_cone_deg: float = 20.0
     clearance: float = 0.005
     max_group: int = 3
+    touch_gap: float = 0.004
+    part_deg: float = 15.0
 
     def __post_init__(self) -> None:
         if self.pusher_half_width <= 0.0 or not self.distances or min(self.distances) <= 0.0:
@@ -99,12 +119,16 @@ class Push:
         How far the hand moves after meeting the object (m).
     moved : tuple of (str, float, float)
         Every pushed object (the one the hand meets first) and its predicted world x, y (m).
+    over : bool
+        The hand body is carried over the objects (an object stands in its strip); False:
+        it goes low, the finger's tip just above the floor.
     """
 
     object: str
     phi: float
     distance: float
     moved: tuple[tuple[str, float, float], ...]
+    over: bool = False
 
     @property
     def pushed(self) -> tuple[str, ...]:
@@ -210,11 +234,23 @@ def predict(scene: Scene, object_id: str, phi: float, distance: float,
         return None
     if not _strip_clear(scene, start, w, distance, options.pusher_half_width, set(moved)):
         return None
-    tall = {o.id for o in scene.objects if o.height <= options.palm_clearance_height}
-    if not _strip_clear(scene, start, w, distance, options.palm_half_width, tall | set(moved)):
+    over = not _strip_clear(scene, start, w, distance - options.palm_setback,
+                            options.palm_half_width, set(moved))
+    low = {o.id for o in scene.objects if o.height <= options.palm_clearance_height}
+    if over and not _strip_clear(scene, start, w, distance, options.palm_half_width,
+                                 low | set(moved)):
         return None
+    part = math.sin(math.radians(options.part_deg))
     for name, (x, y) in moved.items():
         obj = objects[name]
+        for other in scene.objects:
+            if other.id in moved:
+                continue
+            delta = np.array([other.x - obj.x, other.y - obj.y])
+            apart = float(np.linalg.norm(delta))
+            if apart - other.radius - obj.radius < options.touch_gap and \
+                    float(delta @ w) > -part * apart:
+                return None
         if not _inside(scene, x, y, obj.radius, options.clearance):
             return None
         for other in scene.objects:
@@ -224,7 +260,7 @@ def predict(scene: Scene, object_id: str, phi: float, distance: float,
             if gap < options.clearance:
                 return None
     return Push(object_id, float(wrap(phi)), float(distance),
-                tuple((name, float(x), float(y)) for name, (x, y) in moved.items()))
+                tuple((name, float(x), float(y)) for name, (x, y) in moved.items()), over)
 
 
 def candidate_pushes(scene: Scene, options: PushOptions | None = None,
