@@ -18,7 +18,8 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
 
-from tamp.core.segment import Segment
+from tamp.core.segment import Segment, SegmentKind
+from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S
 from tamp.executor.placement import PutDownSite
 from tamp.task.plan import Decision
 from tamp.task.push import Push
@@ -301,6 +302,21 @@ class ActionPlan:
     site: PutDownSite | None = None
     recoveries: tuple[Recovery, ...] = ()
     rollout: PushRollout | None = None
+
+    @property
+    def duration_s(self) -> float:
+        """Planned robot time (s): the timed trajectories, and :data:`GRIPPER_CLOSE_S` or
+        :data:`GRIPPER_OPEN_S` for each closing, release and reshaping of the hand (at most
+        that long; the controller may take less for a small reshape)."""
+        total = 0.0
+        for segment in self.segments:
+            if segment.trajectory is not None:
+                total += segment.trajectory.duration
+            if segment.kind == SegmentKind.CLOSE:
+                total += GRIPPER_CLOSE_S
+            elif segment.kind == SegmentKind.RELEASE or segment.fingers is not None:
+                total += GRIPPER_OPEN_S
+        return total
 
 
 class ActionPlanner(Protocol):

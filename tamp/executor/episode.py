@@ -117,6 +117,9 @@ class EpisodeOptions:
         Pushes an episode may make (0: none, grasps only).
     push_tries : int
         Ranked pushes planned (and rolled out) per round before the round gives up on pushing.
+    time_pushes : bool
+        Also push where a push saves robot time over the round's planned pick
+        (:meth:`_Episode._push`); False: push only where no grasp plan works.
     """
 
     method: str = "vfh"
@@ -134,6 +137,7 @@ class EpisodeOptions:
     hand_radius: float | None = None
     max_pushes: int = 4
     push_tries: int = 4
+    time_pushes: bool = True
 
     def __post_init__(self) -> None:
         if self.plan_hand not in HAND_KINDS:
@@ -181,6 +185,9 @@ class _Episode:
         self.pushes_left = options.max_pushes
         self.refused_pushes: set[tuple[str, int]] = set()
         self.push_errors: list[PushError] = []
+        # the footprint search's order this round: its length and its objects
+        self._order: int | None = None
+        self._order_objects: tuple[str, ...] = ()
         self.pending: list[Event] = list(scenario.events)
         self.applied: list[str] = []
         self.reference = {i: world.object_pose(i) for i in world.object_ids}
@@ -260,6 +267,9 @@ class _Episode:
                     continue
                 self.planning_s += time.perf_counter() - t0
                 return failure
+            if self._saves_time(scene, found) and self._push(
+                    scene, t0, "a push saves robot time over the planned pick", found):
+                continue
             plan_time_s = time.perf_counter() - t0
             self.planning_s += plan_time_s
             policy.accept(found)
@@ -286,24 +296,59 @@ class _Episode:
         return hand_clearing(scene, scene.target, half_angle_deg=self._cone_deg(scene),
                              hand=self.policy_options.hand) is None
 
-    def _push(self, scene: Scene, t0: float, why: str) -> bool:
+    def _saves_time(self, scene: Scene, found: ActionPlan) -> bool:
+        """Whether to look for a push that saves robot time over ``found`` (an obstacle's
+        pick, with more picks to come)."""
+        if not (self.options.time_pushes and self.pushes_left) or \
+                found.action.object == scene.target:
+            return False
+        order = hand_clearing(scene, scene.target, half_angle_deg=self._cone_deg(scene),
+                              hand=self.policy_options.hand)
+        self._order = None if order is None else len(order)
+        self._order_objects = () if order is None else tuple(p.object for p in order)
+        return self._order is not None and self._order >= 2
+
+    def _push(self, scene: Scene, t0: float, why: str, instead: ActionPlan | None = None
+              ) -> bool:
         """Plan the best push that holds in its rollout and run it; False if there is none.
 
-        ``t0`` is when the round's planning began (the push's step counts all of it)."""
+        ``t0`` is when the round's planning began (the push's step counts all of it). With
+        ``instead`` (the round's planned pick), only pushes of the objects of the footprint
+        search's order are searched, and only one after which fewer picks remain is tried,
+        once, and run only if its planned robot time is less than that of the picks it saves,
+        each reckoned as long as ``instead``.
+        """
         if self.pushes_left <= 0:
             return False
+        # to save time, only the objects the order picks are pushed (pushing others rarely
+        # shortens it, and the search costs about 20 ms a candidate at N = 20)
         ranked = ranked_pushes(scene, scene.target, self.policy_options.hand,
-                               half_angle_deg=self._cone_deg(scene),
-                               skip=self.refused_pushes)
+                               half_angle_deg=self._cone_deg(scene), skip=self.refused_pushes,
+                               objects=None if instead is None else self._order_objects,
+                               pair_budget=0 if instead is not None else 400)
+        tries = self.options.push_tries
+        if instead is not None:
+            assert self._order is not None
+            ranked, tries = [(p, n) for p, n in ranked if n < self._order], 1
         self.pusher.observe(scene)
         recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
-        for push, picks in ranked[:self.options.push_tries]:
+        for push, picks in ranked[:tries]:
             result = self.pusher.plan(PushAction(push))
             self.refused_pushes.add((push.object, round(push.phi_deg)))
             if isinstance(result, PlanFailure):
                 _log.debug("push refused: %s", result.detail)
                 recoveries.append(Recovery(RecoveryKind.PUSH, push.object, result.detail))
                 continue
+            if instead is not None:
+                saved = (self._order - picks) * instead.duration_s
+                if result.duration_s >= saved:
+                    _log.debug("push of %s (%.1f s) saves no time over %d picks of %.1f s",
+                               push.object, result.duration_s, self._order - picks,
+                               instead.duration_s)
+                    return False
+                recoveries.append(Recovery(RecoveryKind.PUSH, push.object, (
+                    f"push {result.duration_s:.1f} s planned against {self._order - picks} "
+                    f"pick(s) of {instead.duration_s:.1f} s")))
             plan_time_s = time.perf_counter() - t0
             self.planning_s += plan_time_s
             self.pushes_left -= 1

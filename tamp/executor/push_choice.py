@@ -6,7 +6,10 @@ vouches for (:func:`tamp.task.push.candidate_pushes`) is scored by the clearing 
 after which the object can be grasped. Pushes with no order are dropped; the rest are ranked low
 pushes first (the finger meets the object just above the floor; carried over the objects it
 meets it higher and tips most of them), then by that count, then by the shorter push, then by
-the direction nearest the one to the base. The
+the direction nearest the one to the base. When
+no single push leaves an order, pushes are looked at two deep: the first push of the first
+pair after which an order exists is offered alone (the episode observes and chooses again
+after it). The
 episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose rollout holds.
 """
 
@@ -24,7 +27,8 @@ __all__ = ["ranked_pushes"]
 
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None, half_angle_deg: float = 70.0,
-                  skip: Collection[tuple[str, int]] = (), max_states: int = 3000
+                  skip: Collection[tuple[str, int]] = (), max_states: int = 3000,
+                  pair_budget: int = 400, objects: Collection[str] | None = None
                   ) -> list[tuple[Push, int]]:
     """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
 
@@ -42,14 +46,40 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         ``(object, round(direction, deg))`` of pushes already tried and refused.
     max_states : int
         The clearing search's bound per candidate (keeps the search to a second at N = 20).
+    pair_budget : int
+        Second pushes examined, at most, when no single push leaves an order.
+    objects : collection of str, optional
+        The objects whose pushes are considered first (default all; the pair's second push
+        may move any).
+
+    Returns
+    -------
+    list of (Push, int)
+        The pushes and the picks of the order after them (after both, for a pair's first).
     """
+    def picks_after(pushed: Scene, states: int) -> int | None:
+        order = hand_clearing(pushed, object_id, half_angle_deg=half_angle_deg, hand=hand,
+                              max_states=states)
+        return None if order is None else len(order)
+
+    firsts = [p for p in candidate_pushes(scene, options, objects)
+              if (p.object, round(p.phi_deg)) not in skip]
     scored = []
-    for k, push in enumerate(candidate_pushes(scene, options)):
-        if (push.object, round(push.phi_deg)) in skip:
-            continue
-        order = hand_clearing(push.apply(scene), object_id, half_angle_deg=half_angle_deg,
-                              hand=hand, max_states=max_states)
-        if order is not None:
-            scored.append(((push.over, len(order), push.distance, k), push, len(order)))
+    for k, push in enumerate(firsts):
+        n = picks_after(push.apply(scene), max_states)
+        if n is not None:
+            scored.append(((push.over, n, push.distance, k), push, n))
     scored.sort(key=lambda s: s[0])
-    return [(push, n) for _, push, n in scored]
+    if scored:
+        return [(push, n) for _, push, n in scored]
+    budget = pair_budget
+    for push in sorted(firsts, key=lambda p: p.over):
+        pushed = push.apply(scene)
+        for second in candidate_pushes(pushed, options):
+            if budget <= 0:
+                return []
+            budget -= 1
+            n = picks_after(second.apply(pushed), max_states // 6)
+            if n is not None:
+                return [(push, n)]
+    return []
