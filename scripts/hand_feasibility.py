@@ -19,6 +19,12 @@ The bound is printed for three hands side by side: the fixed 0.5 rad preshape
 slide-and-pull as well (``tamp.task.slide``: where a side wall closes a straight pull, slide,
 turn and pull out; what the executor uses).
 
+Beside them, the bound with pushes as well (``tamp.task.push``, the planar prediction; what
+the executor does where no order of grasps exists): an instance counts when the fitted hand
+with the slide finds an order, or after the one or two pushes
+(``tamp.executor.push_choice.ranked_pushes``) that leave one. The prediction is only a
+proposal; the executor rolls every push out in physics, so this is an upper bound too.
+
 Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; a few seconds).
 """
 
@@ -29,6 +35,7 @@ from dataclasses import replace
 
 from tamp.executor.clearing import hand_clearing
 from tamp.executor.hand import PRESHAPED, robot_hand
+from tamp.executor.push_choice import ranked_pushes
 from tamp.generator import GeneratorOptions, generate
 
 
@@ -55,8 +62,9 @@ def main() -> None:
           f"half-width {args.half_width:.3f} m, stop-short up to {args.max_backoff:.3f} m, "
           f"min gap {args.min_gap:.3f} m, seeds 0-{args.seeds - 1}\n")
     print("| N | instances | " + " | ".join(f"solvable, {k} hand | fewest relocations, {k}"
-                                            for k in hands) + " |")
-    print("|---|---|" + "---|---|" * len(hands))
+                                            for k in hands)
+          + " | solvable, fitted + slide + pushes | pushes needed (1 / 2) |")
+    print("|---|---|" + "---|---|" * len(hands) + "---|---|")
     for n in args.n:
         scenes = [generate(GeneratorOptions(n=n, min_gap=args.min_gap), seed)
                   for seed in range(args.seeds)]
@@ -71,7 +79,22 @@ def main() -> None:
             ok = [k for k in found if k is not None]
             mean = f"{sum(ok) / len(ok):.2f}" if ok else "-"
             cells += [f"{len(ok)} ({100.0 * len(ok) / len(found):.0f} %)", mean]
+        pushes = [_pushes_needed(scene, fitted, args.half_angle) if k is None else 0
+                  for scene, k in zip(scenes, found, strict=True)]
+        solved = sum(p is not None for p in pushes)
+        cells += [f"{solved} ({100.0 * solved / len(scenes):.0f} %)",
+                  f"{pushes.count(1)} / {pushes.count(2)}"]
         print(f"| {n} | {len(scenes)} | " + " | ".join(cells) + " |")
+
+
+def _pushes_needed(scene, hand, half_angle: int) -> int | None:
+    """1 or 2 when that many pushes leave the target an order of grasps, else None."""
+    ranked = ranked_pushes(scene, scene.target, hand, half_angle_deg=half_angle)
+    if not ranked:
+        return None
+    first, _ = ranked[0]
+    return 1 if hand_clearing(first.apply(scene), scene.target, half_angle_deg=half_angle,
+                              hand=hand) is not None else 2
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from tamp.executor.hand import PRESHAPED
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, leaves_between_walls, wrap
 from tamp.task.hand import HandModel, needed_backoff
-from tamp.task.slide import Slide, slide_table
+from tamp.task.slide import Slide, build_tables, slide_table
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
 
@@ -77,6 +77,8 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
     offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
     phis, hits, slides = [], [], []
     layout = Layout.from_scene(scene, hand) if hand.slide else None
+    if layout is not None:  # one vectorised sweep for every object's table
+        build_tables(layout, [i for i, o in enumerate(scene.objects) if o.id not in straight_only])
     for i, obj in enumerate(scene.objects):
         phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
         avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)

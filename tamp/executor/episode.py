@@ -67,7 +67,11 @@ from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import get_method
 from tamp.task.plan import Plan
 
-__all__ = ["EpisodeOptions", "StepHook", "run_episode"]
+__all__ = ["TIME_PUSH_CANDIDATES", "EpisodeOptions", "StepHook", "run_episode"]
+
+#: Pushes scored, at most, when looking for one that saves robot time (each costs a footprint
+#: search, about 30 ms at N = 20): low ones first, nearest the direction to the base first.
+TIME_PUSH_CANDIDATES = 24
 
 _log = logging.getLogger(__name__)
 
@@ -253,7 +257,8 @@ class _Episode:
                     continue
                 self.planning_s += time.perf_counter() - t0
                 return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
-            if self.pushes_left and self._no_order(scene) and self._push(
+            self._find_order(scene)
+            if self.pushes_left and self._order is None and self._push(
                     scene, t0, f"no order of grasps frees {target}"):
                 continue
             policy = RoundPolicy(scene, layout, plan,
@@ -291,22 +296,19 @@ class _Episode:
     def _cone_deg(self, scene: Scene) -> float:
         return self.policy_options.hand.half_angle_deg(scene.robot.approach_half_angle_deg)
 
-    def _no_order(self, scene: Scene) -> bool:
-        """Whether the footprint search finds no order of grasps that frees the target."""
-        return hand_clearing(scene, scene.target, half_angle_deg=self._cone_deg(scene),
-                             hand=self.policy_options.hand) is None
-
-    def _saves_time(self, scene: Scene, found: ActionPlan) -> bool:
-        """Whether to look for a push that saves robot time over ``found`` (an obstacle's
-        pick, with more picks to come)."""
-        if not (self.options.time_pushes and self.pushes_left) or \
-                found.action.object == scene.target:
-            return False
+    def _find_order(self, scene: Scene) -> None:
+        """The footprint search's order of grasps that frees the target, this round."""
         order = hand_clearing(scene, scene.target, half_angle_deg=self._cone_deg(scene),
                               hand=self.policy_options.hand)
         self._order = None if order is None else len(order)
         self._order_objects = () if order is None else tuple(p.object for p in order)
-        return self._order is not None and self._order >= 2
+
+    def _saves_time(self, scene: Scene, found: ActionPlan) -> bool:
+        """Whether to look for a push that saves robot time over ``found`` (an obstacle's
+        pick, with more picks to come)."""
+        return (self.options.time_pushes and self.pushes_left > 0
+                and found.action.object != scene.target
+                and self._order is not None and self._order >= 2)
 
     def _push(self, scene: Scene, t0: float, why: str, instead: ActionPlan | None = None
               ) -> bool:
@@ -321,15 +323,18 @@ class _Episode:
         if self.pushes_left <= 0:
             return False
         # to save time, only the objects the order picks are pushed (pushing others rarely
-        # shortens it, and the search costs about 20 ms a candidate at N = 20)
+        # shortens it, and the search costs about 20 ms a candidate at N = 20), and only
+        # orders shorter than the one now count
+        assert instead is None or self._order is not None
         ranked = ranked_pushes(scene, scene.target, self.policy_options.hand,
                                half_angle_deg=self._cone_deg(scene), skip=self.refused_pushes,
                                objects=None if instead is None else self._order_objects,
-                               pair_budget=0 if instead is not None else 400)
+                               pair_budget=0 if instead is not None else 400,
+                               limit=None if instead is None else TIME_PUSH_CANDIDATES,
+                               max_picks=12 if instead is None else self._order - 1)
         tries = self.options.push_tries
         if instead is not None:
-            assert self._order is not None
-            ranked, tries = [(p, n) for p, n in ranked if n < self._order], 1
+            tries = 1
         self.pusher.observe(scene)
         recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
         for push, picks in ranked[:tries]:

@@ -7,9 +7,9 @@ after which the object can be grasped. Pushes with no order are dropped; the res
 pushes first (the finger meets the object just above the floor; carried over the objects it
 meets it higher and tips most of them), then by that count, then by the shorter push, then by
 the direction nearest the one to the base. When
-no single push leaves an order, pushes are looked at two deep: the first push of the first
-pair after which an order exists is offered alone (the episode observes and chooses again
-after it). The
+no single push leaves an order, pushes are looked at two deep: the first pushes of the first
+pairs after which an order exists are offered (the episode observes and chooses again after
+the one it makes). The
 episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose rollout holds.
 """
 
@@ -28,7 +28,8 @@ __all__ = ["ranked_pushes"]
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None, half_angle_deg: float = 70.0,
                   skip: Collection[tuple[str, int]] = (), max_states: int = 3000,
-                  pair_budget: int = 400, objects: Collection[str] | None = None
+                  pair_budget: int = 400, objects: Collection[str] | None = None,
+                  limit: int | None = None, max_picks: int = 12, pair_firsts: int = 4
                   ) -> list[tuple[Push, int]]:
     """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
 
@@ -48,9 +49,16 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         The clearing search's bound per candidate (keeps the search to a second at N = 20).
     pair_budget : int
         Second pushes examined, at most, when no single push leaves an order.
+    pair_firsts : int
+        First pushes of working pairs returned, at most (each planned in turn).
     objects : collection of str, optional
         The objects whose pushes are considered first (default all; the pair's second push
         may move any).
+    limit : int, optional
+        Single pushes scored, at most: the low ones first, then those over the objects, each
+        in candidate order (all by default).
+    max_picks : int
+        Longest order that counts (the clearing search stops there).
 
     Returns
     -------
@@ -59,11 +67,12 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     """
     def picks_after(pushed: Scene, states: int) -> int | None:
         order = hand_clearing(pushed, object_id, half_angle_deg=half_angle_deg, hand=hand,
-                              max_states=states)
+                              max_states=states, max_picks=max_picks)
         return None if order is None else len(order)
 
-    firsts = [p for p in candidate_pushes(scene, options, objects)
-              if (p.object, round(p.phi_deg)) not in skip]
+    firsts = sorted((p for p in candidate_pushes(scene, options, objects)
+                     if (p.object, round(p.phi_deg)) not in skip), key=lambda p: p.over)
+    firsts = firsts[:limit]
     scored = []
     for k, push in enumerate(firsts):
         n = picks_after(push.apply(scene), max_states)
@@ -72,14 +81,15 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     scored.sort(key=lambda s: s[0])
     if scored:
         return [(push, n) for _, push, n in scored]
-    budget = pair_budget
-    for push in sorted(firsts, key=lambda p: p.over):
+    budget, pairs = pair_budget, []
+    for push in firsts:
         pushed = push.apply(scene)
         for second in candidate_pushes(pushed, options):
-            if budget <= 0:
-                return []
+            if budget <= 0 or len(pairs) >= pair_firsts:
+                return pairs
             budget -= 1
             n = picks_after(second.apply(pushed), max_states // 6)
             if n is not None:
-                return [(push, n)]
-    return []
+                pairs.append((push, n))
+                break
+    return pairs

@@ -265,8 +265,9 @@ def predict(scene: Scene, object_id: str, phi: float, distance: float,
 
 def candidate_pushes(scene: Scene, options: PushOptions | None = None,
                      objects: Iterable[str] | None = None) -> list[Push]:
-    """Every push the prediction vouches for: each object (of ``objects``, default all) x the
-    directions of the cone x the distances, nearest the direction to the base first."""
+    """Every push the prediction vouches for: the directions of the cone x each object (of
+    ``objects``, default all) x the distances, the directions nearest the one to the base
+    first."""
     options = options or PushOptions()
     base_x, base_y = scene.robot.base
     step = options.direction_step_deg
@@ -274,12 +275,12 @@ def candidate_pushes(scene: Scene, options: PushOptions | None = None,
                       for k in range(-int(options.half_angle_deg // step),
                                      int(options.half_angle_deg // step) + 1)), key=abs)
     out = []
-    for object_id in (scene.ids if objects is None else objects):
-        obj = scene.object(object_id)
-        phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
-        for offset in offsets:
+    chosen = [scene.object(i) for i in (scene.ids if objects is None else objects)]
+    for offset in offsets:
+        for obj in chosen:
+            phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
             for distance in options.distances:
-                push = predict(scene, object_id, phi0 + offset, distance, options)
+                push = predict(scene, obj.id, phi0 + offset, distance, options)
                 if push is not None:
                     out.append(push)
     return out
