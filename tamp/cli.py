@@ -265,14 +265,31 @@ def _plan_table(label: str, result: Any) -> str:
 @_hand_option("disc")
 @user_errors
 def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
-    """Draw SCENE top-down with the chosen plan and the target's histogram."""
+    """Draw SCENE top-down with the chosen plan and the target's histogram.
+
+    Where the robot hand finds no order of grasps for the target, the figure also shows the
+    push the executor would try first, and where it predicts the pushed objects end."""
+    from tamp.executor.clearing import hand_clearing
+    from tamp.executor.hand import robot_hand
+    from tamp.executor.push_choice import ranked_pushes
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)
     scene = Scene.load(scene_path)
     model = _hand(hand, scene)
     result = plan(scene, method, hand=model)
-    draw_plan(scene, result, output, title=f"{scene.name} ({method}, {hand} hand)", hand=model)
+    pushes = []
+    robot = robot_hand(scene.robot.model)
+    cone = robot.half_angle_deg(scene.robot.approach_half_angle_deg)
+    if hand_clearing(scene, scene.target, half_angle_deg=cone, hand=robot) is None:
+        ranked = ranked_pushes(scene, scene.target, robot, half_angle_deg=cone)
+        pushes = [push for push, _ in ranked[:1]]
+        for push in pushes:
+            click.echo(f"no order of grasps: the executor would first push "
+                       f"{', '.join(push.pushed)} {push.distance * 1000:.0f} mm along "
+                       f"{(push.phi_deg + 180.0) % 360.0:.1f} deg")
+    draw_plan(scene, result, output, title=f"{scene.name} ({method}, {hand} hand)", hand=model,
+              pushes=pushes)
     click.echo(f"wrote {output}")
 
 

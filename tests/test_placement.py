@@ -76,7 +76,7 @@ def test_with_no_staging_slot_the_obstacle_goes_into_the_shelf_and_the_target_co
     scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
     result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=0))
     assert result.success, result.failure_reason
-    moved = [s for s in result.steps if not s.is_target]
+    moved = [s for s in result.steps if s.kind == "pick" and not s.is_target]
     assert moved and all(s.placed_in == "shelf" for s in moved)
     assert any(r.kind == "shelf_placement" for s in moved for r in s.recoveries)
     for step in moved:  # each put-down spot is inside the shelf
@@ -127,18 +127,19 @@ def test_a_small_episode_without_staging_slots_never_fails_for_want_of_a_place(s
     assert shelf_spots(scene, obstacle, VFH, limit=1)
     result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=0))
     assert result.success, result.failure_reason
-    moved = [s for s in result.steps if not s.is_target]
+    moved = [s for s in result.steps if s.kind == "pick" and not s.is_target]
     assert moved and all(s.placed_in == "shelf" for s in moved)
 
 
 def test_at_n20_the_obstacles_beyond_the_staging_slots_go_into_the_shelf() -> None:
     # tamp gen --n 20 --seed 9: ten relocations; with nine staging slots the last goes into
     # the shelf (before the staging area grew with the scene and the put-downs were fixed,
-    # this episode failed for want of a place after seven relocations).
+    # this episode failed for want of a place after seven relocations). Grasps only: pushes
+    # save picks here, and then the nine slots are enough.
     scene = generate(GeneratorOptions(n=20), 9)
-    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=9))
+    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=9, max_pushes=0))
     assert result.success, result.failure_reason
-    placed_in = [s.placed_in for s in result.steps if not s.is_target]
+    placed_in = [s.placed_in for s in result.steps if s.kind == "pick" and not s.is_target]
     assert placed_in.count("staging") == 9
     assert "shelf" in placed_in
     assert not result.disturbed

@@ -242,3 +242,19 @@ def test_in_kinematic_mode_a_push_steps_physics_and_the_rest_teleports(monkeypat
     assert stepped and all(label.endswith(":True") for label in stepped)
     assert {"approach:True", "push:True", "withdraw:True"} <= set(stepped)
     assert result.disturbed == ()
+
+
+def test_tamp_show_draws_the_push_the_executor_would_make_first(tmp_path) -> None:
+    from click.testing import CliRunner
+
+    from tamp.cli import main
+
+    scene_file, figure = tmp_path / "gen-10-0.json", tmp_path / "push.png"
+    scene = generate(GeneratorOptions(n=10), 0)
+    scene.save(scene_file)
+    assert hand_clearing(scene, scene.target, hand=HAND) is None
+    result = CliRunner().invoke(main, ["show", str(scene_file), "-o", str(figure),
+                                       "--hand", "robot"])
+    assert result.exit_code == 0, result.output
+    assert "no order of grasps: the executor would first push" in result.output
+    assert figure.stat().st_size > 0

@@ -21,6 +21,7 @@ it needs no display and leaves no global figure state behind.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -39,6 +40,7 @@ from tamp.task.geometry import (
 )
 from tamp.task.hand import DISC, HandModel
 from tamp.task.plan import Decision, Plan
+from tamp.task.push import Push
 from tamp.task.slide import Slide
 from tamp.task.sweep import min_blockers
 
@@ -49,6 +51,7 @@ FORMATS = ("png", "svg", "pdf")
 TARGET_COLOUR = "#2ca02c"
 OBSTACLE_COLOUR = "#d62728"
 WALL_COLOUR = "0.55"
+PUSH_COLOUR = "#9467bd"
 CLOSED_COLOUR = "0.85"
 BAR_COLOUR = "#4c72b0"
 #: Closed sectors are drawn this much taller than the tallest open bar.
@@ -79,7 +82,8 @@ class _Bars:
 
 
 def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
-              title: str | None = None, hand: HandModel = DISC) -> Path:
+              title: str | None = None, hand: HandModel = DISC,
+              pushes: Sequence[Push] = ()) -> Path:
     """Write the two-panel figure of ``scene`` (and ``plan``) to ``path``.
 
     Parameters
@@ -96,6 +100,9 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
         Figure title; default names the scene, the method and the relocation count.
     hand : HandModel
         The hand whose blocking intervals are drawn (the plan's; default the paper's disc).
+    pushes : sequence of Push
+        Pushes to draw: each pushed object's move to its predicted end (the executor's choice
+        where no order of grasps exists, :mod:`tamp.executor.push_choice`).
 
     Returns
     -------
@@ -114,7 +121,7 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
     direction = _direction(layout, decision)
     fig = Figure(figsize=(12.0, 5.4), layout="constrained")
     ax_plan, ax_hist = fig.subplots(1, 2, width_ratios=[1.0, 1.15])
-    _draw_topdown(ax_plan, scene, layout, plan, direction)
+    _draw_topdown(ax_plan, scene, layout, plan, direction, pushes)
     _draw_histogram(ax_hist, scene, layout, decision, None if plan is None else plan.method,
                     direction)
     fig.suptitle(title if title is not None else _default_title(scene, plan))
@@ -160,7 +167,7 @@ def _default_title(scene: Scene, plan: Plan | None) -> str:
 
 # -------------------------------------------------------------- top-down
 def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
-                  direction: _Direction | None) -> None:
+                  direction: _Direction | None, pushes: Sequence[Push] = ()) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
@@ -213,6 +220,16 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
         ax.plot([o.x, turn[0], front[0]], [o.y, turn[1], front[1]], color=OBSTACLE_COLOUR,
                 linewidth=1.0, linestyle="-", alpha=0.8, zorder=2)
 
+    # pushes: every pushed object's move to its predicted end
+    for push in pushes:
+        for name, x, y in push.moved:
+            o = scene.object(name)
+            ax.annotate("", xy=(x, y), xytext=(o.x, o.y), zorder=6,
+                        arrowprops={"arrowstyle": "-|>", "color": PUSH_COLOUR,
+                                    "linewidth": 2.2})
+            ax.add_patch(Circle((x, y), o.radius, fill=False, edgecolor=PUSH_COLOUR,
+                                linestyle="--", linewidth=1.2, zorder=6))
+
     order = _relocation_order(plan)
     label_ids = len(scene.objects) <= MAX_ID_LABELS
     for o in scene.objects:
@@ -255,6 +272,9 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
     if direction is not None:
         handles.append(Line2D([], [], color=TARGET_COLOUR, linewidth=1.8,
                               linestyle="-" if direction.solid else "--", label=direction.label))
+    if pushes:
+        handles.append(Line2D([], [], color=PUSH_COLOUR, linewidth=2.2,
+                              label="push (predicted end dashed)"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
               frameon=False)
 
