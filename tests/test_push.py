@@ -147,19 +147,23 @@ def test_a_push_is_planned_in_full_and_its_rollout_ends_near_the_prediction() ->
         world.close()
 
 
-def test_a_push_whose_rollout_moves_a_neighbour_is_refused() -> None:
-    # the prediction is bypassed: it leaves out the neighbour right behind, which the push
-    # then shoves in the rollout
-    # (the finger stops 2 cm short of b: only t meets it)
-    scene = scene_of(SceneObject("t", 0.30, 0.25, 0.03), SceneObject("b", 0.30, 0.33, 0.03))
-    blind = Push("t", INTO, 0.06, (("t", 0.30, 0.31),))
+def _refusal(scene: Scene, push: Push) -> str:
+    """The detail of the rollout's refusal of ``push`` (the test fails if it is planned)."""
     world, planner = _planner(scene)
     try:
-        failure = planner.plan(PushAction(blind))
-        assert getattr(failure, "stage", None) == Stage.ROLLOUT, failure
-        assert "moved another object" in failure.detail
+        failure = planner.plan(PushAction(push))
     finally:
         world.close()
+    assert getattr(failure, "stage", None) == Stage.ROLLOUT, failure
+    return failure.detail
+
+
+def test_a_push_whose_rollout_moves_a_neighbour_is_refused() -> None:
+    # the prediction is bypassed: it leaves out the neighbour right behind, which the push
+    # then shoves in the rollout (the finger stops 2 cm short of b: only t meets it)
+    scene = scene_of(SceneObject("t", 0.30, 0.25, 0.03), SceneObject("b", 0.30, 0.33, 0.03))
+    blind = Push("t", INTO, 0.06, (("t", 0.30, 0.31),))
+    assert "moved another object" in _refusal(scene, blind)
 
 
 def test_a_push_whose_rollout_tips_the_pushed_object_is_refused() -> None:
@@ -169,13 +173,7 @@ def test_a_push_whose_rollout_tips_the_pushed_object_is_refused() -> None:
                      SceneObject("b", 0.36, 0.35, 0.03))
     push = predict(scene, "a", math.radians(-74.0), 0.09)
     assert push is not None and push.over
-    world, planner = _planner(scene)
-    try:
-        failure = planner.plan(PushAction(push))
-        assert getattr(failure, "stage", None) == Stage.ROLLOUT, failure
-        assert "tipped the pushed object" in failure.detail
-    finally:
-        world.close()
+    assert "tipped the pushed object" in _refusal(scene, push)
 
 
 # ------------------------------------------------------------------ the episode
@@ -258,3 +256,37 @@ def test_tamp_show_draws_the_push_the_executor_would_make_first(tmp_path) -> Non
     assert result.exit_code == 0, result.output
     assert "no order of grasps: the executor would first push" in result.output
     assert figure.stat().st_size > 0
+
+
+def test_a_push_is_taken_over_a_pick_only_when_its_planned_time_is_shorter() -> None:
+    import re
+
+    result = run_episode(generate(GeneratorOptions(n=10), 0), EpisodeOptions(physics=False))
+    assert result.success, result.failure_reason
+    judged = [r.detail for s in result.steps if s.kind == "push" for r in s.recoveries
+              if r.detail.startswith("push ") and "planned against" in r.detail]
+    assert judged, "this scene has a push that saves a pick"
+    for detail in judged:
+        push_s, picks, pick_s = re.match(
+            r"push ([\d.]+) s planned against (\d+) pick\(s\) of ([\d.]+) s", detail).groups()
+        assert float(push_s) < int(picks) * float(pick_s)
+
+
+def test_a_plans_duration_is_its_trajectories_and_gripper_actions() -> None:
+    from tamp.core.segment import Segment
+    from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S
+    from tamp.executor.actions import ActionPlan
+
+    arm = Arm(World.build(pair_scene()), MotionSettings(), np.random.default_rng(0))
+    try:
+        move = arm.timed(np.array([arm.home, arm.home + 0.3]))
+        plan = ActionPlan(PushAction(Push("t", INTO, 0.03, (("t", 0.30, 0.43),))), (
+            Segment(SegmentKind.MOVE, "transit", move, fingers=(0.0,) * 6),
+            Segment(SegmentKind.CLOSE, "grasp", object_id="t"),
+            Segment(SegmentKind.MOVE, "lift", move),
+            Segment(SegmentKind.RELEASE, "release", object_id="t", place_at=(0.3, 0.4, 0.0))),
+            "rrt")
+        assert plan.duration_s == pytest.approx(2 * move.duration + GRIPPER_CLOSE_S
+                                                + 2 * GRIPPER_OPEN_S)
+    finally:
+        arm.world.close()
