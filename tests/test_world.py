@@ -225,6 +225,20 @@ def test_observe_scene_reflects_a_moved_and_a_removed_object():
         assert third not in w.observe_scene(SCENE).ids
 
 
+@pytest.mark.parametrize(("sink_mm", "level"), [(0.3, "DEBUG"), (5.0, "WARNING")])
+def test_objects_resting_in_contact_are_no_warning_and_a_deeper_overlap_is(caplog, sink_mm,
+                                                                           level):
+    a, b = SceneObject("a", 0.20, 0.25, 0.03), SceneObject("t", 0.30, 0.25, 0.03)
+    scene = replace(SCENE, objects=(a, b), target="t")
+    with World.build(scene) as w:
+        w.set_object_pose("a", w.standing_pose("a", 0.24 + sink_mm / 1000.0, 0.25))
+        with caplog.at_level("DEBUG", logger="tamp.sim.world"):
+            observed = w.observe_scene(scene)
+    assert observed.object("a").x == pytest.approx(0.24 + sink_mm / 1000.0)
+    records = [r for r in caplog.records if "breaks the scene contract" in r.message]
+    assert [r.levelname for r in records] == [level]
+
+
 def test_observe_scene_fails_clearly_when_the_target_has_left_the_shelf():
     with World.build(SCENE) as w:
         w.set_object_pose(SCENE.target, Pose((0.3, -0.15, 0.1)))

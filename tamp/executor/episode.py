@@ -48,12 +48,11 @@ from tamp.executor.actions import (
     RecoveryKind,
 )
 from tamp.executor.arm import Arm, MotionSettings
-from tamp.executor.clearing import hand_clearing
 from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
 from tamp.executor.push import PushPlanner
-from tamp.executor.push_choice import ranked_pushes
+from tamp.executor.push_choice import RoundOrder, pushes_to_try, round_order
 from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.scenario import Event, Scenario, conflict
@@ -67,11 +66,7 @@ from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import get_method
 from tamp.task.plan import Plan
 
-__all__ = ["TIME_PUSH_CANDIDATES", "EpisodeOptions", "StepHook", "run_episode"]
-
-#: Pushes scored, at most, when looking for one that saves robot time (each costs a footprint
-#: search, about 30 ms at N = 20): low ones first, nearest the direction to the base first.
-TIME_PUSH_CANDIDATES = 24
+__all__ = ["EpisodeOptions", "StepHook", "run_episode"]
 
 _log = logging.getLogger(__name__)
 
@@ -189,9 +184,7 @@ class _Episode:
         self.pushes_left = options.max_pushes
         self.refused_pushes: set[tuple[str, int]] = set()
         self.push_errors: list[PushError] = []
-        # the footprint search's order this round: its length and its objects
-        self._order: int | None = None
-        self._order_objects: tuple[str, ...] = ()
+        self.order = RoundOrder(None, 0.0)  # the footprint search's, this round
         self.pending: list[Event] = list(scenario.events)
         self.applied: list[str] = []
         self.reference = {i: world.object_pose(i) for i in world.object_ids}
@@ -257,8 +250,8 @@ class _Episode:
                     continue
                 self.planning_s += time.perf_counter() - t0
                 return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
-            self._find_order(scene)
-            if self.pushes_left and self._order is None and self._push(
+            self.order = round_order(scene, self.policy_options.hand)
+            if self.pushes_left and self.order.objects is None and self._push(
                     scene, t0, f"no order of grasps frees {target}"):
                 continue
             policy = RoundPolicy(scene, layout, plan,
@@ -293,48 +286,29 @@ class _Episode:
         return replace(observed, robot=robot)
 
     # ---------------------------------------------------------------- pushes
-    def _cone_deg(self, scene: Scene) -> float:
-        return self.policy_options.hand.half_angle_deg(scene.robot.approach_half_angle_deg)
-
-    def _find_order(self, scene: Scene) -> None:
-        """The footprint search's order of grasps that frees the target, this round."""
-        order = hand_clearing(scene, scene.target, half_angle_deg=self._cone_deg(scene),
-                              hand=self.policy_options.hand)
-        self._order = None if order is None else len(order)
-        self._order_objects = () if order is None else tuple(p.object for p in order)
-
     def _saves_time(self, scene: Scene, found: ActionPlan) -> bool:
         """Whether to look for a push that saves robot time over ``found`` (an obstacle's
         pick, with more picks to come)."""
+        picks = self.order.picks
         return (self.options.time_pushes and self.pushes_left > 0
-                and found.action.object != scene.target
-                and self._order is not None and self._order >= 2)
+                and found.action.object != scene.target and picks is not None and picks >= 2)
 
     def _push(self, scene: Scene, t0: float, why: str, instead: ActionPlan | None = None
               ) -> bool:
         """Plan the best push that holds in its rollout and run it; False if there is none.
 
         ``t0`` is when the round's planning began (the push's step counts all of it). With
-        ``instead`` (the round's planned pick), only pushes of the objects of the footprint
-        search's order are searched, and only one after which fewer picks remain is tried,
-        once, and run only if its planned robot time is less than that of the picks it saves,
-        each reckoned as long as ``instead``.
+        ``instead`` (the round's planned pick), one push after which fewer picks remain is
+        tried (:func:`~tamp.executor.push_choice.pushes_to_try`), and run only if its
+        planned robot time is less than that of the picks it saves, each reckoned as long as
+        ``instead``.
         """
         if self.pushes_left <= 0:
             return False
-        # to save time, only the objects the order picks are pushed (pushing others rarely
-        # shortens it, and the search costs about 20 ms a candidate at N = 20), and only
-        # orders shorter than the one now count
-        assert instead is None or self._order is not None
-        ranked = ranked_pushes(scene, scene.target, self.policy_options.hand,
-                               half_angle_deg=self._cone_deg(scene), skip=self.refused_pushes,
-                               objects=None if instead is None else self._order_objects,
-                               pair_budget=0 if instead is not None else 400,
-                               limit=None if instead is None else TIME_PUSH_CANDIDATES,
-                               max_picks=12 if instead is None else self._order - 1)
-        tries = self.options.push_tries
-        if instead is not None:
-            tries = 1
+        hand = self.policy_options.hand
+        ranked = pushes_to_try(scene, hand, self.order, self.refused_pushes,
+                               saving=instead is not None)
+        tries = self.options.push_tries if instead is None else 1
         self.pusher.observe(scene)
         recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
         for push, picks in ranked[:tries]:
@@ -345,15 +319,15 @@ class _Episode:
                 recoveries.append(Recovery(RecoveryKind.PUSH, push.object, result.detail))
                 continue
             if instead is not None:
-                saved = (self._order - picks) * instead.duration_s
+                saved = (self.order.picks - picks) * instead.duration_s
                 if result.duration_s >= saved:
                     _log.debug("push of %s (%.1f s) saves no time over %d picks of %.1f s",
-                               push.object, result.duration_s, self._order - picks,
+                               push.object, result.duration_s, self.order.picks - picks,
                                instead.duration_s)
                     return False
                 recoveries.append(Recovery(RecoveryKind.PUSH, push.object, (
-                    f"push {result.duration_s:.1f} s planned against {self._order - picks} "
-                    f"pick(s) of {instead.duration_s:.1f} s")))
+                    f"push {result.duration_s:.1f} s planned against "
+                    f"{self.order.picks - picks} pick(s) of {instead.duration_s:.1f} s")))
             plan_time_s = time.perf_counter() - t0
             self.planning_s += plan_time_s
             self.pushes_left -= 1

@@ -16,13 +16,65 @@ episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose 
 from __future__ import annotations
 
 from collections.abc import Collection
+from dataclasses import dataclass
 
 from tamp.executor.clearing import hand_clearing
 from tamp.scene import Scene
 from tamp.task.hand import HandModel
 from tamp.task.push import Push, PushOptions, candidate_pushes
 
-__all__ = ["ranked_pushes"]
+__all__ = ["TIME_PUSH_CANDIDATES", "RoundOrder", "pushes_to_try", "ranked_pushes",
+           "round_order"]
+
+#: Pushes scored, at most, when looking for one that saves robot time (each costs a footprint
+#: search, about 30 ms at N = 20): low ones first, nearest the direction to the base first.
+TIME_PUSH_CANDIDATES = 24
+
+
+@dataclass(frozen=True)
+class RoundOrder:
+    """The footprint search's order of grasps that frees the target, for one observation.
+
+    Attributes
+    ----------
+    objects : tuple of str or None
+        The objects it picks, the target last; ``None`` when there is no order.
+    cone_deg : float
+        The search cone (deg) it was found in.
+    """
+
+    objects: tuple[str, ...] | None
+    cone_deg: float
+
+    @property
+    def picks(self) -> int | None:
+        return None if self.objects is None else len(self.objects)
+
+
+def round_order(scene: Scene, hand: HandModel) -> RoundOrder:
+    """The footprint search's order for ``scene``'s target with ``hand``, in its cone."""
+    cone = hand.half_angle_deg(scene.robot.approach_half_angle_deg)
+    order = hand_clearing(scene, scene.target, half_angle_deg=cone, hand=hand)
+    return RoundOrder(None if order is None else tuple(p.object for p in order), cone)
+
+
+def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
+                  refused: Collection[tuple[str, int]], *, saving: bool
+                  ) -> list[tuple[Push, int]]:
+    """The pushes to plan this round, best first, each with the picks left after it.
+
+    ``saving``: the round has a planned pick and the question is whether a push saves robot
+    time over it. Then only pushes of the order's objects are scored (pushing others rarely
+    shortens it), at most :data:`TIME_PUSH_CANDIDATES`, and only orders shorter than the one
+    now count; otherwise every object's pushes, two deep if need be.
+    """
+    if not saving:
+        return ranked_pushes(scene, scene.target, hand, half_angle_deg=order.cone_deg,
+                             skip=refused)
+    assert order.objects is not None, "a push saves time over an order that exists"
+    return ranked_pushes(scene, scene.target, hand, half_angle_deg=order.cone_deg,
+                         skip=refused, objects=order.objects, pair_budget=0,
+                         limit=TIME_PUSH_CANDIDATES, max_picks=len(order.objects) - 1)
 
 
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,

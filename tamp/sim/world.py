@@ -81,6 +81,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tamp.core.pose import Pose, pose_matrix, yaw_quaternion
+from tamp.overlaps import worst_overlap
 from tamp.robots import RobotConfig, get_robot
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.sim.quiet import import_pybullet, quiet_c_output
@@ -98,6 +99,8 @@ __all__ = [
     "World",
 ]
 
+#: Footprints of objects at rest in contact may overlap this much in the solver (m).
+CONTACT_OVERLAP = 0.001
 _log = logging.getLogger(__name__)
 
 #: Base-plate height below the shelf floor (m), chosen by the reachability map.
@@ -718,7 +721,8 @@ class World:
         Scene
             Validated when it obeys the scene contract; physics can push two footprints a
             fraction of a millimetre into each other, and such a scene is returned unvalidated
-            (with a logged warning) rather than refused.
+            rather than refused (logged as a warning when an overlap exceeds
+            :data:`CONTACT_OVERLAP`, else at debug level).
 
         Raises
         ------
@@ -746,7 +750,13 @@ class World:
         try:
             return scene.validated()
         except SceneError as exc:
-            _log.warning("observed scene breaks the scene contract (%s); returned as is", exc)
+            # objects resting in contact (a push leaves them so) sink a little into each
+            # other in the solver: that is no news, a deeper overlap is
+            xy = np.array([(o.x, o.y) for o in objects], dtype=float).reshape(-1, 2)
+            radius = np.array([o.radius for o in objects], dtype=float)
+            deep = worst_overlap(xy, radius, CONTACT_OVERLAP) is not None
+            _log.log(logging.WARNING if deep else logging.DEBUG,
+                     "observed scene breaks the scene contract (%s); returned as is", exc)
             return scene
 
     # -- state ------------------------------------------------------------------------------------
