@@ -89,10 +89,10 @@ def main() -> None:
 
 def _pushes_needed(scene, hand, half_angle: int) -> int | None:
     """1 or 2 when that many pushes leave the target an order of grasps, else None."""
-    ranked = ranked_pushes(scene, scene.target, hand, half_angle_deg=half_angle)
-    if not ranked:
+    first, _ = next(ranked_pushes(scene, scene.target, hand, half_angle_deg=half_angle),
+                    (None, 0))
+    if first is None:
         return None
-    first, _ = ranked[0]
     return 1 if hand_clearing(first.apply(scene), scene.target, half_angle_deg=half_angle,
                               hand=hand) is not None else 2
 

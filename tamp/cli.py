@@ -10,6 +10,7 @@ subcommand) turns library logging on. Exit codes: 0 done, 1 an episode failed (`
 from __future__ import annotations
 
 import functools
+import itertools
 import json
 import logging
 import math
@@ -283,7 +284,7 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     cone = robot.half_angle_deg(scene.robot.approach_half_angle_deg)
     if hand_clearing(scene, scene.target, half_angle_deg=cone, hand=robot) is None:
         ranked = ranked_pushes(scene, scene.target, robot, half_angle_deg=cone)
-        pushes = [push for push, _ in ranked[:1]]
+        pushes = [push for push, _ in itertools.islice(ranked, 1)]
         for push in pushes:
             click.echo(f"no order of grasps: the executor would first push "
                        f"{', '.join(push.pushed)} {push.distance * 1000:.0f} mm along "

@@ -115,7 +115,7 @@ def test_bad_push_options_are_refused() -> None:
 def test_a_pair_with_no_order_of_straight_grasps_has_pushes_that_leave_one() -> None:
     scene = pair_scene()
     assert hand_clearing(scene, "t", hand=STRAIGHT_ONLY) is None
-    ranked = ranked_pushes(scene, "t", STRAIGHT_ONLY)
+    ranked = list(ranked_pushes(scene, "t", STRAIGHT_ONLY))
     assert ranked
     for push, picks in ranked:
         order = hand_clearing(push.apply(scene), "t", hand=STRAIGHT_ONLY)

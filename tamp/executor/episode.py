@@ -28,6 +28,7 @@ synchronised from each observation. An episode that cannot succeed ends with
 from __future__ import annotations
 
 import functools
+import itertools
 import logging
 import math
 import time
@@ -46,13 +47,20 @@ from tamp.executor.actions import (
     PushAction,
     Recovery,
     RecoveryKind,
+    Stage,
 )
 from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
 from tamp.executor.push import PushPlanner
-from tamp.executor.push_choice import RoundOrder, pushes_to_try, round_order
+from tamp.executor.push_choice import (
+    RoundOrder,
+    is_refused,
+    push_key,
+    pushes_to_try,
+    round_order,
+)
 from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.scenario import Event, Scenario, conflict
@@ -182,7 +190,7 @@ class _Episode:
                                   Faults(*options.faults), hand)
         self.pusher = PushPlanner(self.picker.arm)
         self.pushes_left = options.max_pushes
-        self.refused_pushes: set[tuple[str, int]] = set()
+        self.refused_pushes: set[tuple] = set()  # push_key()s refused or made
         self.push_errors: list[PushError] = []
         self.order = RoundOrder(None, 0.0)  # the footprint search's, this round
         self.pending: list[Event] = list(scenario.events)
@@ -311,9 +319,12 @@ class _Episode:
         tries = self.options.push_tries if instead is None else 1
         self.pusher.observe(scene)
         recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
-        for push, picks in ranked[:tries]:
+        for push, picks in itertools.islice(ranked, tries):
+            if is_refused(push, self.refused_pushes):
+                continue  # refused this round at another distance
             result = self.pusher.plan(PushAction(push))
-            self.refused_pushes.add((push.object, round(push.phi_deg)))
+            self.refused_pushes.add(push_key(push, distance=isinstance(result, PlanFailure)
+                                             and result.stage == Stage.ROLLOUT))
             if isinstance(result, PlanFailure):
                 _log.debug("push refused: %s", result.detail)
                 recoveries.append(Recovery(RecoveryKind.PUSH, push.object, result.detail))

@@ -42,6 +42,7 @@ from tamp.robots.hand import hand_geometry
 from tamp.scene import Scene
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.control import Controller, ControlOptions
+from tamp.sim.ik import solve_ik
 from tamp.sim.interpreter import SegmentInterpreter
 
 __all__ = ["HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushLimits", "PushPlanner", "pusher_fingers",
@@ -58,6 +59,8 @@ TIP_HEIGHT = 0.02
 STANDOFF = 0.05
 #: Gap between the thumb and the object when the approach ends (m).
 CONTACT_GAP = 0.002
+#: IK seeds of the pre-push tried, at most, for a branch on which the three lines hold.
+BRANCHES = 6
 
 
 @dataclass(frozen=True)
@@ -150,18 +153,14 @@ class PushPlanner:
             q_start = world.arm_q()
             with world.preserved():
                 world.set_fingers(fingers)
-                ik = arm.ik(pre, q_start, free)
-                if ik is None:
-                    return PlanFailure(Stage.IK, obj.id, f"no verified IK for the push of "
-                                       f"{obj.id} at {push.phi_deg:.1f} deg")
-                approach = arm.line(pre, contact, ik.q, pushing, detour=False)
-                moving = None if approach is None else arm.line(
-                    contact, end, approach[1], pushing, detour=False, speed=PUSH_SPEED)
-                back = None if moving is None else arm.line(end, pre, moving[1], pushing,
-                                                            detour=False)
-                if back is None:
-                    return PlanFailure(Stage.CARTESIAN, obj.id, f"no straight push of "
-                                       f"{obj.id} along {(push.phi_deg + 180) % 360:.1f} deg")
+                found = self._lines(pre, contact, end, q_start, free, pushing)
+                if isinstance(found, str):
+                    return PlanFailure(Stage.IK if found == "ik" else Stage.CARTESIAN, obj.id,
+                                       f"no verified IK for the push of {obj.id} at "
+                                       f"{push.phi_deg:.1f} deg" if found == "ik" else
+                                       f"no straight push of {obj.id} along "
+                                       f"{(push.phi_deg + 180) % 360:.1f} deg")
+                ik, approach, moving, back = found
                 transit = arm.joint_motion(q_start, ik.q, free, None).result
                 if not transit.success:
                     return planner_failure(Stage.TRANSIT, obj.id, f"transit to push {obj.id}",
@@ -191,6 +190,41 @@ class PushPlanner:
                     *contact_moves,
                     Segment(SegmentKind.MOVE, "return", arm.timed(back_home.path)))
         return ActionPlan(action, segments, transit.planner, rollout=rollout)
+
+    def _lines(self, pre: np.ndarray, contact: np.ndarray, end: np.ndarray, q_start: np.ndarray,
+               free, pushing):
+        """The pre-push IK and the three straight lines on one arm branch, or ``"ik"`` /
+        ``"line"`` for what failed.
+
+        The rolled hand's oblique pushes often follow their lines on one IK branch only: the
+        pre-push is solved as every IK is (the arm's configuration, home, then random
+        restarts), and where that branch's lines fail, from up to :data:`BRANCHES` - 1 random
+        seeds more, each a branch of its own; the first whose lines all hold is kept."""
+        arm = self.arm
+        robot = arm.world.robot
+
+        def branches():
+            yield arm.ik(pre, q_start, free)
+            for _ in range(BRANCHES - 1):  # drawn only when needed
+                seed = arm.rng.uniform(robot.lower_limits_array, robot.upper_limits_array)
+                yield solve_ik(arm.world, pre, seeds=(seed,), checker=free,
+                               options=arm.settings.ik)
+
+        failed = "ik"
+        for k, ik in enumerate(branches()):
+            if ik is None:
+                if k == 0:
+                    return failed  # no IK from any seed: no branch to try
+                continue
+            failed = "line"
+            approach = arm.line(pre, contact, ik.q, pushing, detour=False)
+            moving = None if approach is None else arm.line(
+                contact, end, approach[1], pushing, detour=False, speed=PUSH_SPEED)
+            back = None if moving is None else arm.line(end, pre, moving[1], pushing,
+                                                        detour=False)
+            if back is not None:
+                return ik, approach, moving, back
+        return failed
 
     def _roll_out(self, action: PushAction, q_pre: np.ndarray, fingers: tuple[float, ...],
                   moves: tuple[Segment, ...]) -> PushRollout:

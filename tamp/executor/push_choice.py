@@ -15,7 +15,7 @@ episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose 
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 
 from tamp.executor.clearing import hand_clearing
@@ -23,12 +23,25 @@ from tamp.scene import Scene
 from tamp.task.hand import HandModel
 from tamp.task.push import Push, PushOptions, candidate_pushes
 
-__all__ = ["TIME_PUSH_CANDIDATES", "RoundOrder", "pushes_to_try", "ranked_pushes",
-           "round_order"]
+__all__ = ["TIME_PUSH_CANDIDATES", "RoundOrder", "is_refused", "push_key", "pushes_to_try",
+           "ranked_pushes", "round_order"]
 
 #: Pushes scored, at most, when looking for one that saves robot time (each costs a footprint
 #: search, about 30 ms at N = 20): low ones first, nearest the direction to the base first.
 TIME_PUSH_CANDIDATES = 24
+
+
+def push_key(push: Push, *, distance: bool = False) -> tuple[str, int] | tuple[str, int, int]:
+    """What a refusal rules out: the object and the direction (deg), and with ``distance``
+    only that distance (mm; a rollout that tipped or misplaced may hold for a shorter push,
+    while a direction the arm cannot follow fails at every distance)."""
+    key = (push.object, round(push.phi_deg))
+    return (*key, round(push.distance * 1000.0)) if distance else key
+
+
+def is_refused(push: Push, refused: Collection[tuple]) -> bool:
+    """Whether ``refused`` (keys of :func:`push_key`) rules ``push`` out."""
+    return push_key(push) in refused or push_key(push, distance=True) in refused
 
 
 @dataclass(frozen=True)
@@ -59,8 +72,8 @@ def round_order(scene: Scene, hand: HandModel) -> RoundOrder:
 
 
 def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
-                  refused: Collection[tuple[str, int]], *, saving: bool
-                  ) -> list[tuple[Push, int]]:
+                  refused: Collection[tuple], *, saving: bool
+                  ) -> Iterator[tuple[Push, int]]:
     """The pushes to plan this round, best first, each with the picks left after it.
 
     ``saving``: the round has a planned pick and the question is whether a push saves robot
@@ -79,11 +92,15 @@ def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
 
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None, half_angle_deg: float = 70.0,
-                  skip: Collection[tuple[str, int]] = (), max_states: int = 3000,
-                  pair_budget: int = 400, objects: Collection[str] | None = None,
-                  limit: int | None = None, max_picks: int = 12, pair_firsts: int = 4
-                  ) -> list[tuple[Push, int]]:
+                  skip: Collection[tuple] = (), max_states: int = 3000,
+                  pair_budget: int = 1500, objects: Collection[str] | None = None,
+                  limit: int | None = None, max_picks: int = 12
+                  ) -> Iterator[tuple[Push, int]]:
     """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
+
+    Lazy: the single pushes are all scored at the first ``next``; the two-deep search, where
+    no single push leaves an order, goes on only as far as the caller pulls (each first push
+    it yields is planned before the next is looked for).
 
     Parameters
     ----------
@@ -95,14 +112,12 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     options : PushOptions, optional
     half_angle_deg : float
         The clearing search's cone (deg).
-    skip : collection of (str, int)
-        ``(object, round(direction, deg))`` of pushes already tried and refused.
+    skip : collection of tuple
+        Keys (:func:`push_key`) of pushes already refused or made.
     max_states : int
         The clearing search's bound per candidate (keeps the search to a second at N = 20).
     pair_budget : int
         Second pushes examined, at most, when no single push leaves an order.
-    pair_firsts : int
-        First pushes of working pairs returned, at most (each planned in turn).
     objects : collection of str, optional
         The objects whose pushes are considered first (default all; the pair's second push
         may move any).
@@ -112,10 +127,11 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     max_picks : int
         Longest order that counts (the clearing search stops there).
 
-    Returns
-    -------
-    list of (Push, int)
-        The pushes and the picks of the order after them (after both, for a pair's first).
+    Yields
+    ------
+    (Push, int)
+        A push and the picks of the order after it (after both, for a pair's first); one
+        first push per object and direction.
     """
     def picks_after(pushed: Scene, states: int) -> int | None:
         order = hand_clearing(pushed, object_id, half_angle_deg=half_angle_deg, hand=hand,
@@ -123,7 +139,7 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         return None if order is None else len(order)
 
     firsts = sorted((p for p in candidate_pushes(scene, options, objects)
-                     if (p.object, round(p.phi_deg)) not in skip), key=lambda p: p.over)
+                     if not is_refused(p, skip)), key=lambda p: p.over)
     firsts = firsts[:limit]
     scored = []
     for k, push in enumerate(firsts):
@@ -132,16 +148,19 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
             scored.append(((push.over, n, push.distance, k), push, n))
     scored.sort(key=lambda s: s[0])
     if scored:
-        return [(push, n) for _, push, n in scored]
-    budget, pairs = pair_budget, []
+        yield from ((push, n) for _, push, n in scored)
+        return
+    budget, offered = pair_budget, set()
     for push in firsts:
+        if push_key(push) in offered:
+            continue  # one per object and direction: they fail or hold alike
         pushed = push.apply(scene)
         for second in candidate_pushes(pushed, options):
-            if budget <= 0 or len(pairs) >= pair_firsts:
-                return pairs
+            if budget <= 0:
+                return
             budget -= 1
             n = picks_after(second.apply(pushed), max_states // 6)
             if n is not None:
-                pairs.append((push, n))
+                offered.add(push_key(push))
+                yield push, n
                 break
-    return pairs
