@@ -122,6 +122,9 @@ class EpisodeOptions:
         the plans the disc makes (docs/design.md, "The hand's footprint").
     max_pushes : int
         Pushes an episode may make (0: none, grasps only).
+    push_reserve : int
+        Of those, how many only a round with no order of grasps (or none that plans) may use:
+        pushes that merely save time stop while no more are left.
     push_tries : int
         Ranked pushes planned (and rolled out) per round before the round gives up on pushing.
     time_pushes : bool
@@ -142,7 +145,8 @@ class EpisodeOptions:
     plan_hand: str = EPISODE_HAND
     hand: HandModel | None = None
     hand_radius: float | None = None
-    max_pushes: int = 4
+    max_pushes: int = 6
+    push_reserve: int = 2
     push_tries: int = 4
     time_pushes: bool = True
 
@@ -298,7 +302,7 @@ class _Episode:
         """Whether to look for a push that saves robot time over ``found`` (an obstacle's
         pick, with more picks to come)."""
         picks = self.order.picks
-        return (self.options.time_pushes and self.pushes_left > 0
+        return (self.options.time_pushes and self.pushes_left > self.options.push_reserve
                 and found.action.object != scene.target and picks is not None and picks >= 2)
 
     def _push(self, scene: Scene, t0: float, why: str, instead: ActionPlan | None = None

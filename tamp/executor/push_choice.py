@@ -28,7 +28,7 @@ __all__ = ["TIME_PUSH_CANDIDATES", "RoundOrder", "is_refused", "push_key", "push
 
 #: Pushes scored, at most, when looking for one that saves robot time (each costs a footprint
 #: search, about 30 ms at N = 20): low ones first, nearest the direction to the base first.
-TIME_PUSH_CANDIDATES = 24
+TIME_PUSH_CANDIDATES = 16
 
 
 def push_key(push: Push, *, distance: bool = False) -> tuple[str, int] | tuple[str, int, int]:
