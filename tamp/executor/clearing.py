@@ -25,7 +25,7 @@ from tamp.executor.hand import PRESHAPED
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, leaves_between_walls, wrap
 from tamp.task.hand import HandModel, needed_backoff
-from tamp.task.slide import Slide, build_tables, slide_table
+from tamp.task.slide import Slide, SlideTable, build_tables, slide_table
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
 
@@ -59,7 +59,14 @@ class _Table:
 
     phis: tuple[np.ndarray, ...]  # (D_i,) rad, nearest the direction to the base first
     hits: tuple[np.ndarray, ...]  # (N, D_i) bool, row j: object j hits i's hand (row i False)
-    slides: tuple[tuple[Slide | None, ...], ...]  # (D_i,) per direction
+    # per object: its straight directions' count, its slide table and the kept candidates'
+    # indices in it (the Slide values are made only for the picks returned)
+    slides: tuple[tuple[int, SlideTable | None, np.ndarray], ...]
+
+    def way(self, i: int, k: int) -> Slide | None:
+        """The slide of object i's direction k, or ``None`` for a straight one."""
+        straight, table, kept = self.slides[i]
+        return None if k < straight or table is None else table.slides[int(kept[k - straight])]
 
 
 def _outside_bands(phis: np.ndarray, avoid: np.ndarray) -> np.ndarray:
@@ -92,13 +99,13 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
         if candidates.size:
             hit = needed_backoff(scene, obj.id, candidates, hand) > hand.stop_short
             row[np.arange(len(scene.objects)) != i] = hit
-        ways: tuple[Slide | None, ...] = (None,) * candidates.size
+        ways: tuple[int, SlideTable | None, np.ndarray] = (candidates.size, None, np.zeros(0))
         if layout is not None and obj.id not in straight_only:
             table = slide_table(layout, i)
             kept = _outside_bands(table.phis, avoid)
             candidates = np.concatenate([candidates, table.phis[kept]])
             row = np.concatenate([row, table.blocked[kept].T], axis=1)
-            ways += tuple(s for s, k in zip(table.slides, kept.tolist(), strict=True) if k)
+            ways = (ways[0], table, np.flatnonzero(kept))
         phis.append(candidates)
         hits.append(row)
         slides.append(ways)
@@ -109,7 +116,7 @@ def _clear_direction(table: _Table, i: int, present: np.ndarray
                      ) -> tuple[float, Slide | None] | None:
     clear = ~table.hits[i][present].any(axis=0)
     k = int(np.argmax(clear)) if clear.size else 0
-    return (float(table.phis[i][k]), table.slides[i][k]) if clear.size and clear[k] else None
+    return (float(table.phis[i][k]), table.way(i, k)) if clear.size and clear[k] else None
 
 
 def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,

@@ -93,7 +93,7 @@ def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None, half_angle_deg: float = 70.0,
                   skip: Collection[tuple] = (), max_states: int = 3000,
-                  pair_budget: int = 1500, objects: Collection[str] | None = None,
+                  pair_budget: int = 600, objects: Collection[str] | None = None,
                   limit: int | None = None, max_picks: int = 12
                   ) -> Iterator[tuple[Push, int]]:
     """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
