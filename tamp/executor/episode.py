@@ -53,7 +53,7 @@ from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
-from tamp.executor.push import PushPlanner
+from tamp.executor.push import BRANCHES, PushPlanner
 from tamp.executor.push_choice import (
     RoundOrder,
     is_refused,
@@ -74,7 +74,11 @@ from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import get_method
 from tamp.task.plan import Plan
 
-__all__ = ["EpisodeOptions", "StepHook", "run_episode"]
+__all__ = ["TIME_PUSH_MISSES", "EpisodeOptions", "StepHook", "run_episode"]
+
+#: Time-saving pushes planned in vain (refused, or no faster) after which an episode stops
+#: looking for them: each costs a plan and a rollout, and the scene rarely changes its mind.
+TIME_PUSH_MISSES = 3
 
 _log = logging.getLogger(__name__)
 
@@ -195,6 +199,7 @@ class _Episode:
         self.pusher = PushPlanner(self.picker.arm)
         self.pushes_left = options.max_pushes
         self.refused_pushes: set[tuple] = set()  # push_key()s refused or made
+        self.time_push_misses = 0  # time-saving pushes planned in vain
         self.push_errors: list[PushError] = []
         self.order = RoundOrder(None, 0.0)  # the footprint search's, this round
         self.pending: list[Event] = list(scenario.events)
@@ -303,6 +308,7 @@ class _Episode:
         pick, with more picks to come)."""
         picks = self.order.picks
         return (self.options.time_pushes and self.pushes_left > self.options.push_reserve
+                and self.time_push_misses < TIME_PUSH_MISSES
                 and found.action.object != scene.target and picks is not None and picks >= 2)
 
     def _push(self, scene: Scene, t0: float, why: str, instead: ActionPlan | None = None
@@ -326,9 +332,14 @@ class _Episode:
         for push, picks in itertools.islice(ranked, tries):
             if is_refused(push, self.refused_pushes):
                 continue  # refused this round at another distance
-            result = self.pusher.plan(PushAction(push))
+            # a push that only saves time tries the first IK branch alone: it is optional
+            result = self.pusher.plan(PushAction(push), branches=1 if instead else BRANCHES)
             self.refused_pushes.add(push_key(push, distance=isinstance(result, PlanFailure)
                                              and result.stage == Stage.ROLLOUT))
+            if instead is not None and (isinstance(result, PlanFailure)
+                                        or result.duration_s >= (self.order.picks - picks)
+                                        * instead.duration_s):
+                self.time_push_misses += 1
             if isinstance(result, PlanFailure):
                 _log.debug("push refused: %s", result.detail)
                 recoveries.append(Recovery(RecoveryKind.PUSH, push.object, result.detail))

@@ -45,8 +45,8 @@ from tamp.sim.control import Controller, ControlOptions
 from tamp.sim.ik import solve_ik
 from tamp.sim.interpreter import SegmentInterpreter
 
-__all__ = ["HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushLimits", "PushPlanner", "pusher_fingers",
-           "world_from_pusher"]
+__all__ = ["BRANCHES", "HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushLimits", "PushPlanner",
+           "pusher_fingers", "world_from_pusher"]
 
 #: Speed of the pushing line (m/s); the limit is 5 cm/s.
 PUSH_SPEED = 0.03
@@ -130,8 +130,9 @@ class PushPlanner:
         """Plan from now on for ``scene`` (the planning world must show it)."""
         self._scene = scene
 
-    def plan(self, action: PushAction) -> ActionPlan | PlanFailure:
-        """The push's motions, rolled out in physics; or why there are none."""
+    def plan(self, action: PushAction, branches: int = BRANCHES) -> ActionPlan | PlanFailure:
+        """The push's motions, rolled out in physics; or why there are none (``branches``:
+        IK branches of the pre-push tried, at most)."""
         assert self._scene is not None, "observe() a scene before planning"
         scene, arm, push = self._scene, self.arm, action.push
         world = arm.world
@@ -153,7 +154,7 @@ class PushPlanner:
             q_start = world.arm_q()
             with world.preserved():
                 world.set_fingers(fingers)
-                found = self._lines(pre, contact, end, q_start, free, pushing)
+                found = self._lines(pre, contact, end, q_start, free, pushing, branches)
                 if isinstance(found, str):
                     return PlanFailure(Stage.IK if found == "ik" else Stage.CARTESIAN, obj.id,
                                        f"no verified IK for the push of {obj.id} at "
@@ -192,26 +193,26 @@ class PushPlanner:
         return ActionPlan(action, segments, transit.planner, rollout=rollout)
 
     def _lines(self, pre: np.ndarray, contact: np.ndarray, end: np.ndarray, q_start: np.ndarray,
-               free, pushing):
+               free, pushing, branches: int):
         """The pre-push IK and the three straight lines on one arm branch, or ``"ik"`` /
         ``"line"`` for what failed.
 
         The rolled hand's oblique pushes often follow their lines on one IK branch only: the
         pre-push is solved as every IK is (the arm's configuration, home, then random
-        restarts), and where that branch's lines fail, from up to :data:`BRANCHES` - 1 random
+        restarts), and where that branch's lines fail, from up to ``branches`` - 1 random
         seeds more, each a branch of its own; the first whose lines all hold is kept."""
         arm = self.arm
         robot = arm.world.robot
 
-        def branches():
+        def solutions():
             yield arm.ik(pre, q_start, free)
-            for _ in range(BRANCHES - 1):  # drawn only when needed
+            for _ in range(branches - 1):  # drawn only when needed
                 seed = arm.rng.uniform(robot.lower_limits_array, robot.upper_limits_array)
                 yield solve_ik(arm.world, pre, seeds=(seed,), checker=free,
                                options=arm.settings.ik)
 
         failed = "ik"
-        for k, ik in enumerate(branches()):
+        for k, ik in enumerate(solutions()):
             if ik is None:
                 if k == 0:
                     return failed  # no IK from any seed: no branch to try
