@@ -290,3 +290,14 @@ def test_a_plans_duration_is_its_trajectories_and_gripper_actions() -> None:
                                                 + 2 * GRIPPER_OPEN_S)
     finally:
         arm.world.close()
+
+
+def test_a_first_round_with_no_plan_pushes_with_the_round_s_own_order() -> None:
+    # tamp gen --n 20 --seed 21: the task layer finds no plan at the start and the footprint
+    # search no order; the push search must run in the arm's cone (it once ran in none)
+    scene = generate(GeneratorOptions(n=20), 21)
+    assert hand_clearing(scene, scene.target, hand=HAND) is None
+    result = run_episode(scene, EpisodeOptions(physics=False, seed=21, max_pushes=1,
+                                               max_picks=1))
+    assert result.steps and result.steps[0].kind == "push"
+    assert result.steps[0].recoveries[0].detail == "the task layer finds no plan"

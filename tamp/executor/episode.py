@@ -262,12 +262,13 @@ class _Episode:
             plan = self.method(scene, layout=layout, hand=hand)
             if not self.initial_plan and plan.relocations:
                 self.initial_plan = plan.relocations
+            # every push decision of the round reads this observation's order (and its cone)
+            self.order = round_order(scene, self.policy_options.hand)
             if not plan.feasible:
                 if self._push(scene, t0, "the task layer finds no plan"):
                     continue
                 self.planning_s += time.perf_counter() - t0
                 return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
-            self.order = round_order(scene, self.policy_options.hand)
             if self.pushes_left and self.order.objects is None and self._push(
                     scene, t0, f"no order of grasps frees {target}"):
                 continue
