@@ -270,9 +270,8 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
 
     Where the robot hand finds no order of grasps for the target, the figure also shows the
     push the executor would try first, and where it predicts the pushed objects end."""
-    from tamp.executor.clearing import hand_clearing
     from tamp.executor.hand import robot_hand
-    from tamp.executor.push_choice import ranked_pushes
+    from tamp.executor.push_choice import pushes_to_try, round_order
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)
@@ -281,9 +280,9 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     result = plan(scene, method, hand=model)
     pushes = []
     robot = robot_hand(scene.robot.model)
-    cone = robot.half_angle_deg(scene.robot.approach_half_angle_deg)
-    if hand_clearing(scene, scene.target, half_angle_deg=cone, hand=robot) is None:
-        ranked = ranked_pushes(scene, scene.target, robot, half_angle_deg=cone)
+    order = round_order(scene, robot)
+    if order.objects is None:  # the executor's first push, as the episode chooses it
+        ranked = pushes_to_try(scene, robot, order, (), saving=False)
         pushes = [push for push, _ in itertools.islice(ranked, 1)]
         for push in pushes:
             click.echo(f"no order of grasps: the executor would first push "

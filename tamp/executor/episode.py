@@ -366,14 +366,13 @@ class _Episode:
                       plan_time_s: float) -> None:
         action = found.action
         assert isinstance(action, PushAction)
-        start = self.controller.time_s
-        for segment in found.segments:
-            self.interpreter.run(segment)
+        duration_s = self._run(found)
+        limits = self.pusher.limits  # what its rollout was held to
         for name, x, y in action.push.moved:
             before, now = self.reference[name], self.world.object_pose(name)
             error = math.dist(now.position[:2], (x, y))
             tilt = tilt_deg(before.orientation, now.orientation)
-            if error > 2 * self.options.disturbance_m or tilt > self.options.disturbance_deg:
+            if error > limits.error_m or tilt > limits.tilt_deg:
                 self.push_errors.append(PushError(name, round(error, 4), round(tilt, 2)))
             # from here on the object is judged from where the push left it
             self.reference[name] = now
@@ -381,16 +380,13 @@ class _Episode:
             kind=action.kind, object=action.object,
             is_target=action.object == self.scene0.target,
             approach_deg=action.phi_deg, planned_deg=action.phi_deg,
-            planner=found.planner, plan_time_s=plan_time_s,
-            duration_s=self.controller.time_s - start, placed_at=None,
-            recoveries=recoveries, planned_object=None,
+            planner=found.planner, plan_time_s=plan_time_s, duration_s=duration_s,
+            placed_at=None, recoveries=recoveries, planned_object=None,
             pushed=action.push.pushed, push_distance=action.push.distance)
-        self.steps.append(step)
         _log.info("step %d: pushed %s %.0f mm along %.1f deg (order of %d picks after it)",
-                  len(self.steps), ", ".join(step.pushed), action.push.distance * 1000,
+                  len(self.steps) + 1, ", ".join(step.pushed), action.push.distance * 1000,
                   (action.phi_deg + 180.0) % 360.0, picks)
-        if self.on_step is not None:
-            self.on_step(step)
+        self._record(step)
 
     def _plan_round(self, scene: Scene, policy: RoundPolicy) -> ActionPlan | None:
         """Plan the policy's actions in turn; the first that works, or None."""
@@ -408,11 +404,21 @@ class _Episode:
             self.picker.close()
 
     # --------------------------------------------------------------- execute
-    def _execute(self, found: ActionPlan, policy: RoundPolicy, plan: Plan,
-                 plan_time_s: float) -> None:
+    def _run(self, found: ActionPlan) -> float:
+        """Execute a plan's segments on the executed world; the robot time they took (s)."""
         start = self.controller.time_s
         for segment in found.segments:
             self.interpreter.run(segment)
+        return self.controller.time_s - start
+
+    def _record(self, step: Step) -> None:
+        self.steps.append(step)
+        if self.on_step is not None:
+            self.on_step(step)
+
+    def _execute(self, found: ActionPlan, policy: RoundPolicy, plan: Plan,
+                 plan_time_s: float) -> None:
+        duration_s = self._run(found)
         site = found.site
         if site is not None and not site.in_shelf:
             self.free_slots.remove(site.xy)
@@ -421,18 +427,15 @@ class _Episode:
             kind=action.kind, object=action.object,
             is_target=action.object == self.scene0.target,
             approach_deg=action.phi_deg, planned_deg=action.decision.approach_deg,
-            planner=found.planner, plan_time_s=plan_time_s,
-            duration_s=self.controller.time_s - start,
+            planner=found.planner, plan_time_s=plan_time_s, duration_s=duration_s,
             placed_at=None if site is None else site.xy,
             placed_in=None if site is None else ("shelf" if site.in_shelf else "staging"),
             recoveries=tuple(policy.recoveries),
             planned_object=plan.decisions[0].object if plan.decisions else None,
             slide=action.slide)
-        self.steps.append(step)
-        _log.info("step %d: %s along %.1f deg (%.1f s)", len(self.steps), step.object,
+        _log.info("step %d: %s along %.1f deg (%.1f s)", len(self.steps) + 1, step.object,
                   step.approach_deg, step.duration_s)
-        if self.on_step is not None:
-            self.on_step(step)
+        self._record(step)
 
     # ------------------------------------------------------------ reporting
     def disturbed(self) -> tuple[Disturbance, ...]:

@@ -30,8 +30,8 @@ runs and rejects those that end elsewhere (docs/design.md, "Pushes").
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -141,10 +141,8 @@ class Push:
     def apply(self, scene: Scene) -> Scene:
         """The scene with the pushed objects where the prediction puts them."""
         at = {name: (x, y) for name, x, y in self.moved}
-        return Scene(scene.target, tuple(o.moved(*at[o.id]) if o.id in at else o
-                                         for o in scene.objects),
-                     scene.robot, scene.shelf, scene.safety_margin, scene.name,
-                     scene.source_dir)
+        return replace(scene, objects=tuple(o.moved(*at[o.id]) if o.id in at else o
+                                            for o in scene.objects))
 
 
 def _first_contact(p: np.ndarray, w: np.ndarray, q: np.ndarray, reach: float) -> float | None:
@@ -243,22 +241,19 @@ def predict(scene: Scene, object_id: str, phi: float, distance: float,
     part = math.sin(math.radians(options.part_deg))
     for name, (x, y) in moved.items():
         obj = objects[name]
-        for other in scene.objects:
-            if other.id in moved:
-                continue
-            delta = np.array([other.x - obj.x, other.y - obj.y])
-            apart = float(np.linalg.norm(delta))
-            if apart - other.radius - obj.radius < options.touch_gap and \
-                    float(delta @ w) > -part * apart:
-                return None
         if not _inside(scene, x, y, obj.radius, options.clearance):
             return None
         for other in scene.objects:
             if other.id in moved:
                 continue
-            gap = math.hypot(other.x - x, other.y - y) - other.radius - obj.radius
-            if gap < options.clearance:
-                return None
+            delta = np.array([other.x - obj.x, other.y - obj.y])
+            apart = float(np.linalg.norm(delta))
+            touching = apart - other.radius - obj.radius < options.touch_gap
+            if touching and float(delta @ w) > -part * apart:
+                return None  # it would slide along a touching neighbour
+            if math.hypot(other.x - x, other.y - y) - other.radius - obj.radius \
+                    < options.clearance:
+                return None  # it would end against one
     return Push(object_id, float(wrap(phi)), float(distance),
                 tuple((name, float(x), float(y)) for name, (x, y) in moved.items()), over)
 
@@ -285,9 +280,3 @@ def candidate_pushes(scene: Scene, options: PushOptions | None = None,
                     out.append(push)
     return out
 
-
-def nearest(scene: Scene, object_id: str, limit: float) -> Sequence[str]:
-    """Objects whose footprint comes within ``limit`` (m) of ``object_id``'s, itself first."""
-    obj = scene.object(object_id)
-    return [object_id] + [o.id for o in scene.objects if o.id != object_id and math.hypot(
-        o.x - obj.x, o.y - obj.y) - o.radius - obj.radius < limit]
