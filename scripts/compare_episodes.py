@@ -1,17 +1,19 @@
-"""Record, or compare against a recording, kinematic episodes on generated scenes.
+"""Record, or compare against a recording, episodes on generated scenes.
 
 Checks that a change to the executor leaves behaviour unchanged. Each episode runs as
-``tamp run SCENE --kinematic --json --seed 0`` in a process of its own (OMPL seeds once per
-process), on the bench's scenes (``tamp gen --n N --seed S``).
+``tamp run SCENE --json --seed 0`` (``--kinematic`` unless ``--physics``) in a process of its
+own (OMPL seeds once per process), on the bench's scenes (``tamp gen --n N --seed S``).
 
     python scripts/compare_episodes.py record before.jsonl      # on the old commit
     python scripts/compare_episodes.py record after.jsonl       # on the new one
     python scripts/compare_episodes.py compare before.jsonl after.jsonl
 
-A record keeps the fields that must match: success, relocation ids in order, the failure's
-kind (the part of ``failure_reason`` before the first colon) and ``execution_time_s`` as
-printed. Planning times may differ and are not compared. ``compare`` prints one row per
-episode and exits 1 if any differs.
+A record keeps the fields that must match: success, relocation ids in order, the pushes (each
+push step's pushed ids and distance, in order), the failure's kind (the part of
+``failure_reason`` before the first colon) and ``execution_time_s`` as printed. Planning times
+may differ and are not compared. Records are appended as episodes finish, and a rerun skips
+the episodes already recorded. ``compare`` prints one row per episode and exits 1 if any
+differs.
 """
 
 from __future__ import annotations
@@ -21,38 +23,50 @@ import json
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-FIELDS = ("success", "relocations", "failure_kind", "execution_time_s")
+FIELDS = ("success", "relocations", "pushes", "push_steps", "failure_kind", "execution_time_s")
 
 
-def _record(out: Path, ns: list[int], seeds: int, methods: list[str]) -> None:
+def _episode(scene: Path, n: int, seed: int, method: str, physics: bool) -> dict:
+    command = ["tamp", "run", str(scene), "--json", "--seed", "0", "--method", method]
+    if not physics:
+        command.append("--kinematic")
+    run = subprocess.run(command, capture_output=True, text=True)
+    result = json.loads(run.stdout)
+    reason = result["failure_reason"]
+    return {"n": n, "seed": seed, "method": method,
+            "mode": "physics" if physics else "kinematic",
+            "success": result["success"],
+            "relocations": result["relocations"],
+            "pushes": result["pushes"],
+            "push_steps": [[s["pushed"], s["push_distance_m"]] for s in result["steps"]
+                           if s["kind"] == "push"],
+            "failure_kind": None if reason is None else reason.split(":")[0],
+            "execution_time_s": result["execution_time_s"],
+            "planning_time_s": result["planning_time_s"]}
+
+
+def _record(out: Path, ns: list[int], seeds: int, methods: list[str], physics: bool,
+            jobs: int) -> None:
     done = set()
     if out.exists():
         done = {(r["n"], r["seed"], r["method"]) for r in map(json.loads, out.open())}
     with tempfile.TemporaryDirectory() as tmp:
+        todo = []
         for n in ns:
             for seed in range(seeds):
                 scene = Path(tmp) / f"n{n}-s{seed}.json"
                 subprocess.run(["tamp", "gen", "--n", str(n), "--seed", str(seed), "-o",
                                 str(scene)], check=True, capture_output=True)
-                for method in methods:
-                    if (n, seed, method) in done:
-                        continue
-                    run = subprocess.run(["tamp", "run", str(scene), "--kinematic", "--json",
-                                          "--seed", "0", "--method", method],
-                                         capture_output=True, text=True)
-                    result = json.loads(run.stdout)
-                    reason = result["failure_reason"]
-                    row = {"n": n, "seed": seed, "method": method,
-                           "success": result["success"],
-                           "relocations": result["relocations"],
-                           "failure_kind": None if reason is None else reason.split(":")[0],
-                           "execution_time_s": result["execution_time_s"],
-                           "planning_time_s": result["planning_time_s"]}
-                    with out.open("a") as f:
-                        f.write(json.dumps(row) + "\n")
-                    print(json.dumps(row), flush=True)
+                todo += [(scene, n, seed, m, physics) for m in methods
+                         if (n, seed, m) not in done]
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            for row in pool.map(lambda args: _episode(*args), todo):
+                with out.open("a") as f:
+                    f.write(json.dumps(row) + "\n")
+                print(json.dumps(row), flush=True)
 
 
 def _compare(before: Path, after: Path) -> int:
@@ -71,7 +85,8 @@ def _compare(before: Path, after: Path) -> int:
             if r is None:
                 return "missing"
             return (f"{'ok' if r['success'] else r['failure_kind']} "
-                    f"{','.join(r['relocations'])} {r['execution_time_s']}")
+                    f"{','.join(r['relocations'])} pushes {r['pushes']} "
+                    f"{r['execution_time_s']}")
 
         print(f"{key[0]:>3} {key[1]:>4} {key[2]:<9} {'yes' if same else 'NO':<5} "
               f"{show(ra)}" + ("" if same else f" -> {show(rb)}"))
@@ -84,15 +99,17 @@ def main() -> int:
     sub = parser.add_subparsers(dest="cmd", required=True)
     rec = sub.add_parser("record")
     rec.add_argument("out", type=Path)
-    rec.add_argument("--n", type=int, nargs="+", default=[4, 6, 8, 10])
+    rec.add_argument("--n", type=int, nargs="+", default=[4, 6, 8, 10, 20])
     rec.add_argument("--seeds", type=int, default=10)
     rec.add_argument("--methods", nargs="+", default=["vfh", "baseline"])
+    rec.add_argument("--physics", action="store_true", help="step physics (default kinematic)")
+    rec.add_argument("--jobs", type=int, default=1, help="episodes run at once")
     cmp = sub.add_parser("compare")
     cmp.add_argument("before", type=Path)
     cmp.add_argument("after", type=Path)
     args = parser.parse_args()
     if args.cmd == "record":
-        _record(args.out, args.n, args.seeds, args.methods)
+        _record(args.out, args.n, args.seeds, args.methods, args.physics, args.jobs)
         return 0
     return _compare(args.before, args.after)
 
