@@ -7,7 +7,7 @@ centimetres beside it is hit (``tamp.executor.hand``). This script searches, bre
 over removal sets, for *any* order of picks in which every pick has a direction of the
 executor's search cone (70 deg around the direction to the robot base, and leaving between the
 side walls unless ``--no-walls``) where the hand's planar footprint meets no remaining object,
-ending with the target (``tamp.executor.clearing``, the executor's own recovery search). The
+ending with the target (``tamp.task.clearing``, the executor's own recovery search). The
 grasp may stop up to 3 cm short of the object's axis to clear a neighbour behind it;
 ``--max-backoff 0`` shows the full-depth grasp alone. Instances with no such order cannot
 succeed with side grasps whatever the task layer chooses (the footprint is what the executor
@@ -22,7 +22,7 @@ turn and pull out; what the executor uses).
 Beside them, the bound with pushes as well (``tamp.task.push``, the planar prediction; what
 the executor does where no order of grasps exists): an instance counts when the fitted hand
 with the slide finds an order, or after the one or two pushes
-(``tamp.executor.push_choice.ranked_pushes``) that leave one. The prediction is only a
+(``tamp.task.push_search.ranked_pushes``) that leave one. The prediction is only a
 proposal; the executor rolls every push out in physics, so this is an upper bound too.
 
 Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; a few seconds).
@@ -33,10 +33,11 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from tamp.executor.clearing import hand_clearing
-from tamp.executor.hand import PRESHAPED, robot_hand
-from tamp.executor.push_choice import ranked_pushes
+from tamp.executor.hand import robot_hand
 from tamp.generator import GeneratorOptions, generate
+from tamp.task.clearing import hand_clearing
+from tamp.task.hand import PRESHAPED
+from tamp.task.push_search import ranked_pushes
 
 
 def main() -> None:

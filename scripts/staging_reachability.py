@@ -26,13 +26,13 @@ from tamp.core.grasp import HeldObject
 from tamp.executor.actions import PlanFailure
 from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.checkers import Checkers
-from tamp.executor.placement import PutDownSite
 from tamp.executor.put_down import plan_put_down
 from tamp.motion.grasps import grasp_poses
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.paths import DEFAULT_SCENE
 from tamp.scene import Scene, SceneObject
 from tamp.sim.world import StagingArea, World
+from tamp.task.placement import PutDownSite
 
 RADIUS = 0.0375
 HEIGHT = 0.12

@@ -271,7 +271,8 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     Where the robot hand finds no order of grasps for the target, the figure also shows the
     push the executor would try first, and where it predicts the pushed objects end."""
     from tamp.executor.hand import robot_hand
-    from tamp.executor.push_choice import pushes_to_try, round_order
+    from tamp.executor.push_choice import pushes_to_try
+    from tamp.task.push_search import round_order
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tamp.core.grasp import HeldObject
-from tamp.executor.hand import SEARCH_CONE_DEG, robot_hand
+from tamp.executor.hand import robot_hand
 from tamp.motion.grasps import (
     GraspOptions,
     cartesian_waypoints,
@@ -22,6 +22,7 @@ from tamp.sim.collision import make_collision_fn
 from tamp.sim.ik import IKOptions, pose_error, solve_grasp_ik, solve_ik, solve_ik_path
 from tamp.sim.world import DEFAULT_MOUNT, StagingArea, World
 from tamp.task.geometry import leaves_between_walls
+from tamp.task.hand import SEARCH_CONE_DEG
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")

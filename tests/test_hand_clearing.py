@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 from tamp.executor.checkers import near_neighbours
-from tamp.executor.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
 from tamp.executor.episode import EpisodeOptions, run_episode
-from tamp.executor.hand import PRESHAPED, robot_hand
+from tamp.executor.hand import robot_hand
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
+from tamp.task.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
 from tamp.task.geometry import leaves_between_walls, wrap
-from tamp.task.hand import grasp_backoff, hand_hits, needed_backoff
+from tamp.task.hand import PRESHAPED, grasp_backoff, hand_hits, needed_backoff
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -239,3 +239,9 @@ def test_an_object_touching_a_neighbour_is_pulled_out_away_from_it() -> None:
     result = run_episode(scene, EpisodeOptions(physics=False))
     assert result.success, result.failure_reason
     assert result.relocations == ()
+
+
+def test_the_preshaped_hand_stops_short_by_the_side_grasps_limit() -> None:
+    from tamp.motion.grasps import GraspOptions
+
+    assert PRESHAPED.stop_short == GraspOptions().max_backoff

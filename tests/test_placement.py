@@ -11,16 +11,19 @@ import pytest
 
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
-from tamp.executor.placement import shelf_spots
 from tamp.executor.policy import PolicyOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, in_intervals, wrap
 from tamp.task.hand import hand_hits
 from tamp.task.methods import get_method
+from tamp.task.placement import shelf_spots
 
 ROOT = Path(__file__).resolve().parents[1]
 VFH = get_method("vfh")
+
+#: The bundled JACO's hand, its fingers fitted to each object.
+HAND = robot_hand("jaco6")
 
 
 def default_scene() -> Scene:
@@ -36,7 +39,7 @@ def test_every_spot_obeys_the_three_rules(seed: int) -> None:
     obj = scene.object(obstacle)
     rest = scene.without([obstacle])
     budget = len(VFH(rest).relocations)
-    spots = shelf_spots(scene, obstacle, VFH, limit=3)
+    spots = shelf_spots(scene, obstacle, VFH, limit=3, hand=HAND)
     assert len(spots) == 3, "eight objects leave room for three spots"
     for spot in spots:
         # 1. it overlaps nothing (the scene contract validates it) ...
@@ -55,7 +58,7 @@ def test_every_spot_obeys_the_three_rules(seed: int) -> None:
 
 def test_spots_far_from_the_target_come_first_among_equals() -> None:
     scene = default_scene()
-    spots = shelf_spots(scene, "o2", VFH, limit=6)
+    spots = shelf_spots(scene, "o2", VFH, limit=6, hand=HAND)
     assert spots
     target = scene.object(scene.target)
     assert all(math.hypot(s.x - target.x, s.y - target.y) > 0.1 for s in spots)
@@ -69,7 +72,7 @@ def test_a_full_shelf_offers_no_spot() -> None:
            for k in range(7)]
     back = SceneObject(id="t", x=0.30, y=0.40, radius=0.035, height=0.12)
     scene = replace(default_scene(), shelf=shelf, objects=(*row, back), target="t").validated()
-    assert shelf_spots(scene, "f3", VFH) == ()
+    assert shelf_spots(scene, "f3", VFH, hand=HAND) == ()
 
 
 def test_with_no_staging_slot_the_obstacle_goes_into_the_shelf_and_the_target_comes_out() -> None:
@@ -97,8 +100,8 @@ def test_when_neither_staging_nor_shelf_takes_the_obstacle_the_episode_says_plac
 def test_a_limit_of_no_spots_offers_none() -> None:
     scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
     obstacle = next(o.id for o in scene.objects if o.id != scene.target)
-    assert shelf_spots(scene, obstacle, get_method("vfh"), limit=0) == ()
-    assert len(shelf_spots(scene, obstacle, get_method("vfh"), limit=1)) <= 1
+    assert shelf_spots(scene, obstacle, get_method("vfh"), limit=0, hand=HAND) == ()
+    assert len(shelf_spots(scene, obstacle, get_method("vfh"), limit=1, hand=HAND)) <= 1
 
 
 @pytest.mark.parametrize(("n", "seed"), [(8, 3), (12, 0), (12, 2), (12, 4)])
@@ -124,7 +127,7 @@ def test_a_small_episode_without_staging_slots_never_fails_for_want_of_a_place(s
     # exists for the first obstacle, so the episode must not end for want of a place.
     scene = generate(GeneratorOptions(n=6), seed)
     obstacle = VFH(scene).relocations[0]
-    assert shelf_spots(scene, obstacle, VFH, limit=1)
+    assert shelf_spots(scene, obstacle, VFH, limit=1, hand=HAND)
     result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=0))
     assert result.success, result.failure_reason
     moved = [s for s in result.steps if s.kind == "pick" and not s.is_target]

@@ -18,19 +18,18 @@ from tamp.executor.actions import (
     RecoveryKind,
     Stage,
 )
-from tamp.executor.hand import PRESHAPED
-from tamp.executor.placement import PutDownSite
 from tamp.executor.policy import (
     HAND_CLEARING,
     History,
     PolicyOptions,
     RoundPolicy,
-    directions,
 )
 from tamp.scene import Scene, SceneObject
+from tamp.task.directions import directions
 from tamp.task.geometry import Layout, leaves_between_walls
-from tamp.task.hand import hand_hits
+from tamp.task.hand import PRESHAPED, hand_hits
 from tamp.task.methods import get_method
+from tamp.task.placement import Place, PutDownSite
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -89,7 +88,7 @@ def test_directions_clear_the_walls_and_lie_apart() -> None:
     scene = scene_of(("t", 0.06, 0.30), ("n", 0.30, 0.30))  # near the left wall
     layout = Layout.from_scene(scene)
     decision = round_for(scene).start().decision
-    found = directions(scene, layout, decision, PolicyOptions())
+    found = directions(scene, layout, decision, PolicyOptions().hand)
     assert 1 <= len(found.phis) <= PolicyOptions().max_directions
     assert all(leaves_between_walls(scene, "t", phi) for phi in found.phis)
     gaps = [abs(a - b) for i, a in enumerate(found.phis) for b in found.phis[i + 1:]]
@@ -145,7 +144,7 @@ def test_approach_blocked_with_the_footprint_blocked_everywhere_the_search_frees
     policy = round_for(scene)
     action = policy.start()
     assert action.object == "t"
-    found = directions(scene, layout, action.decision, PolicyOptions())
+    found = directions(scene, layout, action.decision, PolicyOptions().hand)
     assert found.hand_blockers  # precondition: no direction clears the footprint
     assert len(found.phis) <= PolicyOptions().max_blocked_directions
     assert all(hand_hits(scene, "t", phi, PRESHAPED) for phi in found.phis)
@@ -180,7 +179,7 @@ def test_shelf_placement_is_recorded_when_the_plan_puts_the_obstacle_in_the_shel
     scene = scene_of(("t", 0.30, 0.40), ("o", 0.30, 0.25))
     policy = round_for(scene, slots=())
     action = policy.start()
-    site = PutDownSite(0.10, 0.40, -math.pi / 2, in_shelf=True)
+    site = PutDownSite(0.10, 0.40, -math.pi / 2, Place.SHELF)
     policy.accept(ActionPlan(action, (), "rrt", site))
     assert kinds(policy) == [RecoveryKind.SHELF_PLACEMENT]
     staged = round_for(scene)

@@ -14,16 +14,16 @@ import pytest
 from tamp.core.segment import SegmentKind
 from tamp.executor.actions import PushAction, Stage
 from tamp.executor.arm import Arm, MotionSettings
-from tamp.executor.clearing import hand_clearing
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
 from tamp.executor.push import PushPlanner
-from tamp.executor.push_choice import ranked_pushes
 from tamp.generator import GeneratorOptions, generate
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.sim.control import Controller
 from tamp.sim.world import World
+from tamp.task.clearing import hand_clearing
 from tamp.task.push import Push, PushOptions, candidate_pushes, predict
+from tamp.task.push_search import ranked_pushes
 
 HAND = robot_hand("jaco6")
 STRAIGHT_ONLY = replace(HAND, slide=False)

@@ -20,7 +20,7 @@ from typing import Protocol
 
 from tamp.core.segment import Segment, SegmentKind
 from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S
-from tamp.executor.placement import PutDownSite
+from tamp.task.placement import PutDownSite
 from tamp.task.plan import Decision
 from tamp.task.push import Push
 from tamp.task.slide import Slide

@@ -54,13 +54,7 @@ from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
 from tamp.executor.push import BRANCHES, PushPlanner
-from tamp.executor.push_choice import (
-    RoundOrder,
-    is_refused,
-    push_key,
-    pushes_to_try,
-    round_order,
-)
+from tamp.executor.push_choice import pushes_to_try
 from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.scenario import Event, Scenario, conflict
@@ -73,6 +67,7 @@ from tamp.task.geometry import Layout
 from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import get_method
 from tamp.task.plan import Plan
+from tamp.task.push_search import RoundOrder, is_refused, push_key, round_order
 
 __all__ = ["TIME_PUSH_MISSES", "EpisodeOptions", "StepHook", "run_episode"]
 

@@ -18,24 +18,15 @@ from __future__ import annotations
 import functools
 from dataclasses import replace
 
-from tamp.motion.grasps import GraspOptions
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC, PRESHAPED, SEARCH_CONE_DEG, HandModel
 
-__all__ = ["EPISODE_HAND", "HAND_KINDS", "PRESHAPED", "hand_for", "robot_hand"]
+__all__ = ["EPISODE_HAND", "HAND_KINDS", "hand_for", "robot_hand"]
 
 #: The hand models a plan can be made for.
 HAND_KINDS = ("disc", "robot")
 #: The hand episodes plan for unless told (``tamp run``, ``tamp demo``, the episode benches).
 EPISODE_HAND = "robot"
 
-#: Half-angle (deg) of the cone of directions the executor searches for a pick whose fingers
-#: clear every neighbour: wider than the paper's 45 deg, since two side-by-side objects often
-#: part only at a slant; IK decides what the arm reaches.
-SEARCH_CONE_DEG = 70.0
-#: The preshaped JACO hand, the same for every object radius.
-PRESHAPED = HandModel("robot", radii=(0.0375,), half_width=(0.077,), reach=(0.039,),
-                      closed_half_width=(0.051,), closed_reach=(0.047,),
-                      stop_short=GraspOptions().max_backoff, cone_deg=SEARCH_CONE_DEG)
 
 
 def robot_hand(model: str, fitted: bool = True) -> HandModel:

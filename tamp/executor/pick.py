@@ -37,13 +37,12 @@ from tamp.executor.actions import (
 )
 from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
 from tamp.executor.checkers import Checkers, near_neighbours
-from tamp.executor.hand import PRESHAPED
 from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses, slide_poses
 from tamp.robots.hand import fingertip_points, footprint
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
-from tamp.task.hand import HandModel, grasp_backoff
+from tamp.task.hand import PRESHAPED, HandModel, grasp_backoff
 from tamp.task.slide import Slide
 
 __all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner", "closable_grasp"]

@@ -18,14 +18,14 @@ it (docs/design.md, "Recovery policy"):
   that failed is not retried);
 - ``approach_blocked``: the hand would hit a neighbour in every direction tried. The pick that
   frees it comes first: the first of the fewest footprint-clear picks that make the object
-  graspable (:func:`~tamp.executor.clearing.hand_clearing`, "footprint search" in the record),
+  graspable (:func:`~tamp.task.clearing.hand_clearing`, "footprint search" in the record),
   or else the neighbour itself, or else the first pick the task layer plans to free it;
 - ``reach_blocked``: every direction tried is out of the arm's reach; the footprint search
   frees another direction first (the failed ones left out);
 - ``other_object``: the pick failed otherwise; the plan's next accessible pick is tried;
 - ``planner_budget``: the failure was an OMPL query that had already been retried with a
   bigger budget (the retry itself lives in the motion layer);
-- an obstacle is put down at the first of its :class:`~tamp.executor.placement.PutDownSites`
+- an obstacle is put down at the first of its :class:`~tamp.task.placement.PutDownSites`
   that works: a free staging slot, else a free spot inside the shelf (``shelf_placement``,
   recorded by :meth:`RoundPolicy.accept` once the planner found one).
 
@@ -35,7 +35,7 @@ The target's own failure, with no neighbour to free, ends the episode; so does a
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -49,23 +49,22 @@ from tamp.executor.actions import (
     RecoveryKind,
     Stage,
 )
-from tamp.executor.clearing import HandPick, hand_clearing
-from tamp.executor.hand import PRESHAPED
-from tamp.executor.placement import PutDownSites
 from tamp.scene import Scene
+from tamp.task.clearing import HandPick, hand_clearing
+from tamp.task.directions import Directions, directions
 from tamp.task.geometry import (
     Layout,
     free_intervals,
     is_accessible,
-    leaves_between_walls,
     to_world_deg,
     wrap,
 )
-from tamp.task.hand import HandModel, hand_hits_along
+from tamp.task.hand import PRESHAPED, HandModel
+from tamp.task.placement import PutDownSite, shelf_spots
 from tamp.task.plan import Decision, Plan
-from tamp.task.slide import Slide, slide_table
+from tamp.task.slide import Slide
 
-__all__ = ["Directions", "History", "PolicyOptions", "RoundPolicy", "candidates", "directions"]
+__all__ = ["History", "PolicyOptions", "RoundPolicy", "candidates"]
 
 #: ``Decision.note`` of a pick that the footprint search chose.
 HAND_CLEARING = "hand_clearing"
@@ -119,118 +118,47 @@ class History:
 
 
 @dataclass(frozen=True)
-class Directions:
-    """The world directions (rad) to try for one pick, best first.
+class PutDownSites:
+    """The sites tried for one obstacle, best first; iterating computes them lazily.
+
+    The free staging slots come first, in their order; the spots inside the shelf
+    (:func:`shelf_spots`, which costs task-layer plans) are computed only when iteration gets
+    past the slots.
 
     Attributes
     ----------
-    phis : tuple[float, ...]
-    hand_blockers : tuple[str, ...]
-        When no direction clears the hand's footprint: the objects in its way along the
-        direction with the fewest of them (nearest the planned one). Empty otherwise.
-    slides : tuple[Slide | None, ...]
-        Per direction, the slide-and-pull it is the first leg of, or ``None`` for a straight
-        pull-out (empty: all straight).
+    scene : Scene
+        The scene as observed before the pick.
+    object_id : str
+    slots : tuple[tuple[float, float], ...]
+        Free staging slots (world xy, m).
+    method : callable
+        The task layer's planner, ``Scene -> Plan``.
+    shelf_limit : int
+        Most spots inside the shelf.
+    hand : HandModel
+        The robot hand that puts the object down.
     """
 
-    phis: tuple[float, ...]
-    hand_blockers: tuple[str, ...] = ()
-    slides: tuple[Slide | None, ...] = ()
+    scene: Scene
+    object_id: str
+    slots: Sequence[tuple[float, float]]
+    method: Callable[[Scene], Plan]
+    shelf_limit: int
+    hand: HandModel
 
-    def slide(self, k: int) -> Slide | None:
-        return self.slides[k] if self.slides else None
+    def __iter__(self) -> Iterator[PutDownSite]:
+        for slot in self.slots:
+            yield PutDownSite.staging_slot(slot, self.scene.robot.base)
+        yield from shelf_spots(self.scene, self.object_id, self.method,
+                               hand=self.hand, limit=self.shelf_limit)
+
 
 
 def candidates(layout: Layout, decisions: Sequence[Decision]) -> list[Decision]:
     """The plan's picks that are accessible now (the exact test), in plan order."""
     present = layout.all_present()
     return [d for d in decisions if is_accessible(layout, layout.index(d.object), present)]
-
-
-def directions(scene: Scene, layout: Layout, decision: Decision,
-               options: PolicyOptions) -> Directions:
-    """World directions (rad) to try for ``decision``, and the hand's blockers if none is clear.
-
-    Candidates lie on a 1 deg grid over the search cone, minus the directions the side walls
-    close, plus the planned direction itself. Directions where the real hand's footprint
-    (:mod:`tamp.executor.hand`) meets no other object come first, those inside the task
-    layer's free interval before the others, nearest the planned direction first, at least
-    ``direction_step_deg`` apart, at most ``max_directions`` (``max_blocked_directions`` when
-    no direction is clear). With a layout whose hand slides, the free slide-and-pulls
-    (:mod:`tamp.task.slide`, the shortest per direction) join the footprint-clear ones after
-    the straight ones; a planned slide comes first.
-    """
-    i = layout.index(decision.object)
-    phi0 = float(layout.phi0[i])
-    planned = math.radians(decision.theta_deg)
-    half = math.radians(options.hand.half_angle_deg(scene.robot.approach_half_angle_deg))
-    free = [(math.radians(lo), math.radians(hi)) for lo, hi in decision.free_deg]
-    degrees = range(-int(math.degrees(half)), int(math.degrees(half)) + 1)
-    grid_thetas = [math.radians(k) for k in degrees]
-    grid_phis = wrap(phi0 + np.array(grid_thetas))
-    open_ = leaves_between_walls(scene, decision.object, grid_phis)
-    keys, phis = [], []
-    for theta, phi, is_open in zip(grid_thetas, grid_phis.tolist(), open_.tolist(), strict=True):
-        if is_open:
-            inside = any(lo <= theta <= hi for lo, hi in free)
-            keys.append((not inside, abs(theta - planned), theta))
-            phis.append(phi)
-    if abs(planned) <= half + 1e-9 and decision.slide is None:
-        keys.append((False, 0.0, planned))
-        phis.append(float(wrap(phi0 + planned)))
-    # key: (hits, rank, distance from the planned direction, theta); rank 0 inside the free
-    # interval (or the planned slide), 1 outside it, 2 another slide
-    grid: list[tuple[tuple, float, tuple[str, ...], Slide | None]] = [
-        ((len(hits), int(outside), gap, theta), phi, hits, None)
-        for (outside, gap, theta), phi, hits
-        in zip(keys, phis, hand_hits_along(scene, decision.object, phis, options.hand),
-               strict=True)]
-    grid += [((0, 0 if slide == decision.slide else 2, abs(theta - planned), theta), phi, (),
-              slide) for theta, phi, slide in _free_slides(scene, layout, i, options.hand)]
-    grid.sort(key=lambda g: g[0])
-    if not grid:
-        return Directions(())
-    step = math.radians(options.direction_step_deg)
-    chosen: list[tuple[float, float, Slide | None]] = []
-    for key, phi, hits, slide in grid:
-        if hits and not grid[0][2] and chosen:
-            break
-        theta = key[3]
-        if all(abs(theta - t) >= step - 1e-9 for t, _, _ in chosen):
-            chosen.append((theta, phi, slide))
-        if len(chosen) >= options.max_directions:
-            break
-    blockers = grid[0][2]
-    if blockers:
-        chosen = chosen[:options.max_blocked_directions]
-    slides = tuple(slide for _, _, slide in chosen)
-    return Directions(tuple(phi for _, phi, _ in chosen), blockers,
-                      slides if any(slides) else ())
-
-
-def _free_slides(scene: Scene, layout: Layout, i: int, hand: HandModel
-                 ) -> list[tuple[float, float, Slide]]:
-    """(theta, phi, slide) of object i's free slide-and-pulls for ``hand``, the shortest per
-    direction (none if it does not slide). The slides are the hand's, whatever hand the plan
-    was made for (``layout`` may be the paper's disc)."""
-    if not hand.slide:
-        return []
-    if layout.hand != hand:
-        key = ("layout", hand)
-        if key not in layout.cache:
-            layout.cache[key] = Layout.from_scene(scene, hand)
-        layout = layout.cache[key]
-    table = slide_table(layout, i)
-    if table.empty:
-        return []
-    out, seen = [], set()
-    for k in np.flatnonzero(table.free(layout.all_present())).tolist():
-        phi = float(table.phis[k])
-        theta = round(float(wrap(phi - layout.phi0[i])), 9)
-        if theta not in seen:
-            seen.add(theta)
-            out.append((theta, float(wrap(phi)), table.slides[k]))
-    return out
 
 
 def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
@@ -365,7 +293,11 @@ class RoundPolicy:
                 continue
             self.tried.add(decision.object)
             self._decision = decision
-            self._directions = directions(self.scene, self.layout, decision, self.options)
+            self._directions = directions(
+                self.scene, self.layout, decision, self.options.hand,
+                step_deg=self.options.direction_step_deg,
+                max_directions=self.options.max_directions,
+                max_blocked=self.options.max_blocked_directions)
             self._k = 0
             self._blocked = None
             self._unreachable = []

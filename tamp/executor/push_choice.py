@@ -1,74 +1,19 @@
-"""Which push to make: the one after which the footprint search finds the shortest order.
-
-Pure geometry on the observed :class:`~tamp.scene.Scene`. Every push the planar prediction
-vouches for (:func:`tamp.task.push.candidate_pushes`) is scored by the clearing search
-(:func:`~tamp.executor.clearing.hand_clearing`) on the scene it predicts: the fewest picks
-after which the object can be grasped. Pushes with no order are dropped; the rest are ranked low
-pushes first (the finger meets the object just above the floor; carried over the objects it
-meets it higher and tips most of them), then by that count, then by the shorter push, then by
-the direction nearest the one to the base. When
-no single push leaves an order, pushes are looked at two deep: the first pushes of the first
-pairs after which an order exists are offered (the episode observes and chooses again after
-the one it makes). The
-episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose rollout holds.
-"""
+"""Which pushes a round tries: the policy part of the push search (:mod:`tamp.task.push_search`)."""
 
 from __future__ import annotations
 
 from collections.abc import Collection, Iterator
-from dataclasses import dataclass
 
-from tamp.executor.clearing import hand_clearing
 from tamp.scene import Scene
 from tamp.task.hand import HandModel
-from tamp.task.push import Push, PushOptions, candidate_pushes
+from tamp.task.push import Push
+from tamp.task.push_search import RoundOrder, ranked_pushes
 
-__all__ = ["TIME_PUSH_CANDIDATES", "RoundOrder", "is_refused", "push_key", "pushes_to_try",
-           "ranked_pushes", "round_order"]
+__all__ = ["TIME_PUSH_CANDIDATES", "pushes_to_try"]
 
 #: Pushes scored, at most, when looking for one that saves robot time (each costs a footprint
 #: search, about 30 ms at N = 20): low ones first, nearest the direction to the base first.
 TIME_PUSH_CANDIDATES = 16
-
-
-def push_key(push: Push, *, distance: bool = False) -> tuple[str, int] | tuple[str, int, int]:
-    """What a refusal rules out: the object and the direction (deg), and with ``distance``
-    only that distance (mm; a rollout that tipped or misplaced may hold for a shorter push,
-    while a direction the arm cannot follow fails at every distance)."""
-    key = (push.object, round(push.phi_deg))
-    return (*key, round(push.distance * 1000.0)) if distance else key
-
-
-def is_refused(push: Push, refused: Collection[tuple]) -> bool:
-    """Whether ``refused`` (keys of :func:`push_key`) rules ``push`` out."""
-    return push_key(push) in refused or push_key(push, distance=True) in refused
-
-
-@dataclass(frozen=True)
-class RoundOrder:
-    """The footprint search's order of grasps that frees the target, for one observation.
-
-    Attributes
-    ----------
-    objects : tuple of str or None
-        The objects it picks, the target last; ``None`` when there is no order.
-    cone_deg : float
-        The search cone (deg) it was found in.
-    """
-
-    objects: tuple[str, ...] | None
-    cone_deg: float
-
-    @property
-    def picks(self) -> int | None:
-        return None if self.objects is None else len(self.objects)
-
-
-def round_order(scene: Scene, hand: HandModel) -> RoundOrder:
-    """The footprint search's order for ``scene``'s target with ``hand``, in its cone."""
-    cone = hand.half_angle_deg(scene.robot.approach_half_angle_deg)
-    order = hand_clearing(scene, scene.target, half_angle_deg=cone, hand=hand)
-    return RoundOrder(None if order is None else tuple(p.object for p in order), cone)
 
 
 def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
@@ -88,79 +33,3 @@ def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
     return ranked_pushes(scene, scene.target, hand, half_angle_deg=order.cone_deg,
                          skip=refused, objects=order.objects, pair_budget=0,
                          limit=TIME_PUSH_CANDIDATES, max_picks=len(order.objects) - 1)
-
-
-def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
-                  options: PushOptions | None = None, half_angle_deg: float = 70.0,
-                  skip: Collection[tuple] = (), max_states: int = 3000,
-                  pair_budget: int = 600, objects: Collection[str] | None = None,
-                  limit: int | None = None, max_picks: int = 12
-                  ) -> Iterator[tuple[Push, int]]:
-    """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
-
-    Lazy: the single pushes are all scored at the first ``next``; the two-deep search, where
-    no single push leaves an order, goes on only as far as the caller pulls (each first push
-    it yields is planned before the next is looked for).
-
-    Parameters
-    ----------
-    scene : Scene
-    object_id : str
-        The object to make graspable (the target).
-    hand : HandModel
-        The robot hand of the clearing search.
-    options : PushOptions, optional
-    half_angle_deg : float
-        The clearing search's cone (deg).
-    skip : collection of tuple
-        Keys (:func:`push_key`) of pushes already refused or made.
-    max_states : int
-        The clearing search's bound per candidate (keeps the search to a second at N = 20).
-    pair_budget : int
-        Second pushes examined, at most, when no single push leaves an order.
-    objects : collection of str, optional
-        The objects whose pushes are considered first (default all; the pair's second push
-        may move any).
-    limit : int, optional
-        Single pushes scored, at most: the low ones first, then those over the objects, each
-        in candidate order (all by default).
-    max_picks : int
-        Longest order that counts (the clearing search stops there).
-
-    Yields
-    ------
-    (Push, int)
-        A push and the picks of the order after it (after both, for a pair's first); one
-        first push per object and direction.
-    """
-    def picks_after(pushed: Scene, states: int) -> int | None:
-        order = hand_clearing(pushed, object_id, half_angle_deg=half_angle_deg, hand=hand,
-                              max_states=states, max_picks=max_picks)
-        return None if order is None else len(order)
-
-    firsts = sorted((p for p in candidate_pushes(scene, options, objects)
-                     if not is_refused(p, skip)), key=lambda p: p.over)
-    firsts = firsts[:limit]
-    scored = []
-    for k, push in enumerate(firsts):
-        n = picks_after(push.apply(scene), max_states)
-        if n is not None:
-            scored.append(((push.over, n, push.distance, k), push, n))
-    scored.sort(key=lambda s: s[0])
-    if scored:
-        yield from ((push, n) for _, push, n in scored)
-        return
-    budget, offered = pair_budget, set()
-    for push in firsts:
-        if push_key(push) in offered:
-            continue  # one per object and direction: they fail or hold alike
-        pushed = push.apply(scene)
-        for second in candidate_pushes(pushed, options):
-            if budget <= 0:
-                return
-            budget -= 1
-            n = picks_after(second.apply(pushed), max_states // 6)
-            if n is not None:
-                offered.add(push_key(push))
-                yield push, n
-                break

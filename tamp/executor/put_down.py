@@ -25,12 +25,12 @@ from tamp.core.segment import Segment, SegmentKind
 from tamp.executor.actions import PlanFailure, Stage
 from tamp.executor.arm import Arm, Motions
 from tamp.executor.checkers import Checkers
-from tamp.executor.placement import PutDownSite
 from tamp.motion.grasps import grasp_poses
 from tamp.motion.grasps import world_from_grasp_frame as side_grasp_frame
 from tamp.motion.ompl_adapter import MotionResult
 from tamp.scene import SceneObject
 from tamp.sim.collision import make_collision_fn
+from tamp.task.placement import PutDownSite
 
 __all__ = ["planner_failure", "plan_delivery", "plan_put_down"]
 

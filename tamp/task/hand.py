@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from tamp.scene import Scene
 
-__all__ = ["DISC", "HandModel", "blocked_half_angle", "grasp_backoff", "hand_half_angles",
-           "hand_hits", "hand_hits_along", "needed_backoff"]
+__all__ = ["DISC", "PRESHAPED", "SEARCH_CONE_DEG", "HandModel", "blocked_half_angle",
+           "grasp_backoff", "hand_half_angles", "hand_hits", "hand_hits_along", "needed_backoff"]
 
 HandKind = Literal["disc", "robot"]
 
@@ -129,6 +129,20 @@ class HandModel:
 
 #: The paper's model.
 DISC = HandModel()
+
+#: Half-angle (deg) of the cone of directions the executor searches for a pick whose fingers
+#: clear every neighbour: wider than the paper's 45 deg, since two side-by-side objects often
+#: part only at a slant; IK decides what the arm reaches.
+SEARCH_CONE_DEG = 70.0
+#: The preshaped JACO hand at 0.5 rad, the same for every object radius (docs/design.md, "The
+#: hand's footprint"): the preshaped fingertips spread 73.4 mm to either side of the object's
+#: axis and reach 35.4 mm beyond it; closed (past contact) they spread 47.4 mm and reach
+#: 43.3 mm; each number carries the 3 mm collision margin and 0.3 mm for the inflated boxes'
+#: corners. It may stop short by the side grasp's ``max_backoff`` (0.03 m,
+#: :class:`tamp.motion.grasps.GraspOptions`; a test holds the two equal).
+PRESHAPED = HandModel("robot", radii=(0.0375,), half_width=(0.077,), reach=(0.039,),
+                      closed_half_width=(0.051,), closed_reach=(0.047,),
+                      stop_short=0.03, cone_deg=SEARCH_CONE_DEG)
 
 
 def blocked_half_angle(distance: ArrayLike, other_radius: ArrayLike, reach: ArrayLike,

@@ -102,7 +102,7 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
         The hand whose blocking intervals are drawn (the plan's; default the paper's disc).
     pushes : sequence of Push
         Pushes to draw: each pushed object's move to its predicted end (the executor's choice
-        where no order of grasps exists, :mod:`tamp.executor.push_choice`).
+        where no order of grasps exists, :mod:`tamp.task.push_search`).
 
     Returns
     -------

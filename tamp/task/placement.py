@@ -1,7 +1,8 @@
 """Where a relocated obstacle goes: a staging slot, or free space inside the shelf.
 
-:class:`PutDownSites` is the order in which sites are tried: the free staging slots first, then,
-only once none of them took the object, spots inside the shelf (:func:`shelf_spots`).
+Pure geometry: a :class:`PutDownSite` is a staging slot or a spot inside the shelf; the free
+staging slots are tried first, then, only once none of them took the object, spots inside the
+shelf (:func:`shelf_spots`).
 
 A spot inside the shelf is acceptable for object o when, with o standing there,
 
@@ -22,12 +23,12 @@ first, so a put-down stays out of the target's way even when the plan changes la
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from enum import StrEnum
 
 import numpy as np
 
-from tamp.executor.hand import robot_hand
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
 from tamp.task.hand import HandModel, hand_hits_along
@@ -35,6 +36,15 @@ from tamp.task.plan import Plan
 
 #: Spacing of the candidate grid (m).
 GRID_STEP = 0.02
+
+
+class Place(StrEnum):
+    """Where a put-down site stands."""
+
+    STAGING = "staging"
+    """A staging-table slot, reached from above and lowered onto."""
+    SHELF = "shelf"
+    """A spot inside the shelf, reached the way a pick leaves."""
 
 
 @dataclass(frozen=True)
@@ -48,16 +58,20 @@ class PutDownSite:
     phi : float
         World direction (rad) the object would be pulled out along from there: the hand
         axis points along ``-phi`` at the release, and withdraws along ``phi``.
-    in_shelf : bool
-        ``False``: a staging-table slot, reached from above and lowered onto. ``True``: a spot
-        inside the shelf, reached the way a pick leaves: carried in straight along ``-phi`` at
-        the retreat height, then lowered.
+    place : Place
+        ``STAGING``: a staging-table slot, reached from above and lowered onto. ``SHELF``: a
+        spot inside the shelf, reached the way a pick leaves: carried in straight along
+        ``-phi`` at the retreat height, then lowered.
     """
 
     x: float
     y: float
     phi: float
-    in_shelf: bool = False
+    place: Place = Place.STAGING
+
+    @property
+    def in_shelf(self) -> bool:
+        return self.place == Place.SHELF
 
     @property
     def xy(self) -> tuple[float, float]:
@@ -70,66 +84,9 @@ class PutDownSite:
         return cls(slot[0], slot[1], math.atan2(base_xy[1] - slot[1], base_xy[0] - slot[0]))
 
 
-@dataclass(frozen=True)
-class PutDownSites:
-    """The sites tried for one obstacle, best first; iterating computes them lazily.
-
-    The free staging slots come first, in their order; the spots inside the shelf
-    (:func:`shelf_spots`, which costs task-layer plans) are computed only when iteration gets
-    past the slots.
-
-    Attributes
-    ----------
-    scene : Scene
-        The scene as observed before the pick.
-    object_id : str
-    slots : tuple[tuple[float, float], ...]
-        Free staging slots (world xy, m).
-    method : callable
-        The task layer's planner, ``Scene -> Plan``.
-    shelf_limit : int
-        Most spots inside the shelf.
-    hand : HandModel | None
-        The robot hand that puts the object down; ``None``: the scene robot's, its fingers
-        fitted to each object (:func:`~tamp.executor.hand.robot_hand`).
-    """
-
-    scene: Scene
-    object_id: str
-    slots: Sequence[tuple[float, float]]
-    method: Callable[[Scene], Plan]
-    shelf_limit: int
-    hand: HandModel | None = None
-
-    def __iter__(self) -> Iterator[PutDownSite]:
-        for slot in self.slots:
-            yield PutDownSite.staging_slot(slot, self.scene.robot.base)
-        for spot in shelf_spots(self.scene, self.object_id, self.method,
-                                limit=self.shelf_limit, hand=self.hand):
-            yield PutDownSite(spot.x, spot.y, spot.phi, in_shelf=True)
-
-
-@dataclass(frozen=True)
-class ShelfSpot:
-    """A place inside the shelf for a relocated object.
-
-    Attributes
-    ----------
-    x, y : float
-        Object centre (m, world frame).
-    phi : float
-        World direction (rad) along which the object could be pulled out again; the hand
-        brings it in along ``-phi``.
-    """
-
-    x: float
-    y: float
-    phi: float
-
-
 def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *,
-                limit: int = 4, step: float = GRID_STEP, hand: HandModel | None = None
-                ) -> tuple[ShelfSpot, ...]:
+                hand: HandModel, limit: int = 4, step: float = GRID_STEP
+                ) -> tuple[PutDownSite, ...]:
     """Up to ``limit`` acceptable spots for ``object_id``, best first.
 
     Spots where the hand's footprint (:func:`~tamp.task.hand.hand_hits`, conservative) at
@@ -148,19 +105,16 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
         Most spots returned.
     step : float
         Grid spacing (m).
-    hand : HandModel | None
-        The robot hand that puts the object down; ``None``: the scene robot's, its fingers
-        fitted to each object (:func:`~tamp.executor.hand.robot_hand`).
+    hand : HandModel
+        The robot hand that puts the object down.
 
     Returns
     -------
-    tuple of ShelfSpot
+    tuple of PutDownSite
         Empty when no spot inside the shelf satisfies the three rules.
     """
     if limit <= 0:
         return ()
-    if hand is None:
-        hand = robot_hand(scene.robot.model)
     obj = scene.object(object_id)
     rest = scene.without([object_id])
     baseline = method(rest)
@@ -187,14 +141,14 @@ def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *
         far = -math.hypot(x - target.x, y - target.y)
         ranked.append((hits, round(far, 9), float(x), float(y), phi, placed))
     ranked.sort(key=lambda r: r[:4])
-    out: list[ShelfSpot] = []
+    out: list[PutDownSite] = []
     for _, _, x, y, phi, placed in ranked:
         plan = method(placed)
         if not plan.feasible or object_id in (plan.relocations or ()):
             continue
         if len(plan.relocations or ()) > budget:
             continue
-        out.append(ShelfSpot(x, y, phi))
+        out.append(PutDownSite(x, y, phi, Place.SHELF))
         if len(out) >= limit:
             break
     return tuple(out)

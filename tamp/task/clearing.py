@@ -21,10 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.executor.hand import PRESHAPED
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, leaves_between_walls, wrap
-from tamp.task.hand import HandModel, needed_backoff
+from tamp.task.hand import PRESHAPED, HandModel, needed_backoff
 from tamp.task.slide import Slide, SlideTable, build_tables, slide_table
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
