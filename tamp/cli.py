@@ -10,7 +10,6 @@ subcommand) turns library logging on. Exit codes: 0 done, 1 an episode failed (`
 from __future__ import annotations
 
 import functools
-import itertools
 import json
 import logging
 import math
@@ -271,8 +270,7 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     Where the robot hand finds no order of grasps for the target, the figure also shows the
     push the executor would try first, and where it predicts the pushed objects end."""
     from tamp.executor.hand import robot_hand
-    from tamp.executor.push_choice import pushes_to_try
-    from tamp.task.push_search import round_order
+    from tamp.executor.push_policy import PushPolicy
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)
@@ -280,11 +278,11 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     model = _hand(hand, scene)
     result = plan(scene, method, hand=model)
     pushes = []
-    robot = robot_hand(scene.robot.model)
-    order = round_order(scene, robot)
-    if order.objects is None:  # the executor's first push, as the episode chooses it
-        ranked = pushes_to_try(scene, robot, order, (), saving=False)
-        pushes = [push for push, _ in itertools.islice(ranked, 1)]
+    policy = PushPolicy(robot_hand(scene.robot.model))
+    policy.observe(scene)
+    if policy.must_push:  # the executor's first push, as the episode chooses it
+        first = policy.needed("no order of grasps").start()
+        pushes = [] if first is None else [first.push]
         for push in pushes:
             click.echo(f"no order of grasps: the executor would first push "
                        f"{', '.join(push.pushed)} {push.distance * 1000:.0f} mm along "

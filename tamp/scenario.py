@@ -40,11 +40,13 @@ An event that was valid but did not fire before the episode ended is reported by
 from __future__ import annotations
 
 import json
+import logging
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
+from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -60,8 +62,36 @@ from tamp.scene import (
     shown,
 )
 
-ACTIONS = ("move", "remove", "appear")
+_log = logging.getLogger(__name__)
+
+
+class EventAction(StrEnum):
+    """What an event does: its key in the scenario file."""
+
+    MOVE = "move"
+    REMOVE = "remove"
+    APPEAR = "appear"
+
+
+ACTIONS = tuple(a.value for a in EventAction)
 TRIGGERS = ("after_relocation", "at_time_s")
+
+
+class EventWorld(Protocol):
+    """What an event changes: the executed world, as far as events need it."""
+
+    @property
+    def object_ids(self) -> Collection[str]: ...
+
+    def standing_pose(self, object_id: str, x: float, y: float) -> Any: ...
+
+    def set_object_pose(self, object_id: str, pose: Any) -> None: ...
+
+    def remove_object(self, object_id: str) -> None: ...
+
+    def add_object(self, obj: SceneObject) -> None: ...
+
+    def observe_scene(self, base_scene: Scene) -> Scene: ...
 
 
 @dataclass(frozen=True)
@@ -70,8 +100,7 @@ class Event:
 
     Attributes
     ----------
-    action : str
-        ``move``, ``remove`` or ``appear``.
+    action : EventAction
     object_id : str
         The object moved, removed or appearing.
     after_relocation : int | None
@@ -84,7 +113,7 @@ class Event:
         The object of an ``appear``.
     """
 
-    action: str
+    action: EventAction
     object_id: str
     after_relocation: int | None = None
     at_time_s: float | None = None
@@ -104,15 +133,25 @@ class Event:
                 "appear": f"{self.object_id} appears"}[self.action]
         return f"{when}: {what}"
 
+    def apply(self, world: EventWorld) -> None:
+        """Make the change on ``world`` (check :func:`conflict` first)."""
+        if self.action == EventAction.MOVE and self.object_id in world.object_ids:
+            assert self.to is not None
+            world.set_object_pose(self.object_id, world.standing_pose(self.object_id, *self.to))
+        elif self.action == EventAction.REMOVE and self.object_id in world.object_ids:
+            world.remove_object(self.object_id)
+        elif self.action == EventAction.APPEAR and self.new_object is not None:
+            world.add_object(self.new_object)
+
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {}
         if self.after_relocation is not None:
             d["after_relocation"] = self.after_relocation
         else:
             d["at_time_s"] = self.at_time_s
-        if self.action == "move":
+        if self.action == EventAction.MOVE:
             d["move"], d["to"] = self.object_id, list(self.to or ())
-        elif self.action == "remove":
+        elif self.action == EventAction.REMOVE:
             d["remove"] = self.object_id
         else:
             d["appear"] = _object_dict(self.new_object)
@@ -214,9 +253,9 @@ def conflict(event: Event, scene: Scene) -> str | None:
     relocated by then depends on the episode).
     """
     present = {o.id: o for o in scene.objects}
-    if event.action == "remove":
+    if event.action == EventAction.REMOVE:
         return None if event.object_id in present else f"{event.object_id} is not on the shelf"
-    if event.action == "move":
+    if event.action == EventAction.MOVE:
         if event.object_id not in present:
             return f"{event.object_id} is not on the shelf"
         assert event.to is not None
@@ -236,6 +275,41 @@ def conflict(event: Event, scene: Scene) -> str | None:
     if depth[worst] > OVERLAP_TOLERANCE:
         return f"{o.id} would overlap {others[worst].id} by {depth[worst] * 1000:.1f} mm"
     return None
+
+
+class EventQueue:
+    """A scenario's events not yet applied, and the descriptions of those that were.
+
+    Parameters
+    ----------
+    events : sequence of Event
+    """
+
+    def __init__(self, events: Sequence[Event]) -> None:
+        self.pending = list(events)
+        self.applied: list[str] = []
+
+    def apply_due(self, world: EventWorld, base_scene: Scene, relocations_done: int,
+                  time_s: float) -> list[Event]:
+        """Apply the events that are due to ``world``; the ones applied, in order.
+
+        One the world no longer allows (:func:`conflict` on ``world``'s observed scene) is
+        skipped with a warning, and then reported as not fired."""
+        done = []
+        for event in [e for e in self.pending if e.due(relocations_done, time_s)]:
+            self.pending.remove(event)
+            try:
+                reason = conflict(event, world.observe_scene(base_scene))
+            except SceneError as exc:
+                reason = str(exc)
+            if reason is not None:
+                _log.warning("event %s skipped: %s", event.describe(), reason)
+                continue
+            event.apply(world)
+            self.applied.append(event.describe())
+            done.append(event)
+            _log.info("event %s", event.describe())
+        return done
 
 
 def _parse_events(raw: Any, scene: Scene) -> tuple[Event, ...]:
@@ -285,10 +359,10 @@ class _World:
                              f"{other!r} by {depth[worst] * 1000:.1f} mm")
 
     def apply(self, event: Event, where: str) -> None:
-        if event.action == "remove":
+        if event.action == EventAction.REMOVE:
             self.present.pop(event.object_id, None)
             return
-        if event.action == "move":
+        if event.action == EventAction.MOVE:
             assert event.to is not None
             o = self.present.get(event.object_id)
             if o is None:
@@ -342,7 +416,7 @@ def _parse_event(raw: Any, k: int, world: _World) -> Event:
             raise SceneError(f"{where}: appearing id {shown(raw['appear']['id'])} is already "
                              "in use")
         new_object = parse_object(raw["appear"], k)
-        return Event("appear", new_object.id, after, at_s, new_object=new_object)
+        return Event(EventAction.APPEAR, new_object.id, after, at_s, new_object=new_object)
     if "to" in raw and action != "move":
         raise SceneError(f"{where}: \"to\" belongs to a move")
     object_id = raw[action]
@@ -351,9 +425,9 @@ def _parse_event(raw: Any, k: int, world: _World) -> Event:
     if action == "remove":
         if object_id == scene.target:
             raise SceneError(f"{where}: the target cannot be removed")
-        return Event("remove", object_id, after, at_s)
+        return Event(EventAction.REMOVE, object_id, after, at_s)
     to = raw.get("to")
     if (not isinstance(to, list) or len(to) != 2
             or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in to)):
         raise SceneError(f"{where}: move needs \"to\": [x, y] in metres")
-    return Event("move", object_id, after, at_s, to=(float(to[0]), float(to[1])))
+    return Event(EventAction.MOVE, object_id, after, at_s, to=(float(to[0]), float(to[1])))

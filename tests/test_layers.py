@@ -66,7 +66,7 @@ def test_the_task_layer_is_pure_geometry(path: Path) -> None:
     assert not bad, f"{path.name} imports {sorted(bad)}"
 
 
-@pytest.mark.parametrize("name", ["policy.py", "push_choice.py", "hand.py", "actions.py"])
+@pytest.mark.parametrize("name", ["policy.py", "push_policy.py", "hand.py", "actions.py"])
 def test_the_executors_choices_are_made_without_the_simulator(name: str) -> None:
     bad = {m for m in imported_modules(PACKAGE / "executor" / name)
            if m.split(".")[0] in ("pybullet", "ompl") or m.startswith("tamp.sim")}

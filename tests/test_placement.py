@@ -12,6 +12,7 @@ import pytest
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
 from tamp.executor.policy import PolicyOptions
+from tamp.executor.push_policy import PushPolicyOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, in_intervals, wrap
@@ -91,7 +92,7 @@ def test_with_no_staging_slot_the_obstacle_goes_into_the_shelf_and_the_target_co
 def test_when_neither_staging_nor_shelf_takes_the_obstacle_the_episode_says_placement() -> None:
     scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
     options = EpisodeOptions(physics=False, staging_slots=0, policy=PolicyOptions(shelf_spots=0),
-                             max_pushes=0)
+                             pushes=PushPolicyOptions(max_pushes=0))
     result = run_episode(scene, options)
     assert not result.success
     assert result.failure_reason.startswith("placement_failed: no staging slot or free spot")
@@ -140,7 +141,8 @@ def test_at_n20_the_obstacles_beyond_the_staging_slots_go_into_the_shelf() -> No
     # this episode failed for want of a place after seven relocations). Grasps only: pushes
     # save picks here, and then the nine slots are enough.
     scene = generate(GeneratorOptions(n=20), 9)
-    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=9, max_pushes=0))
+    result = run_episode(scene, EpisodeOptions(physics=False, staging_slots=9,
+                                               pushes=PushPolicyOptions(max_pushes=0)))
     assert result.success, result.failure_reason
     placed_in = [s.placed_in for s in result.steps if s.kind == "pick" and not s.is_target]
     assert placed_in.count("staging") == 9

@@ -17,6 +17,7 @@ from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
 from tamp.executor.push import PushPlanner
+from tamp.executor.push_policy import PushPolicyOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.sim.control import Controller
@@ -192,7 +193,7 @@ def test_a_touching_pair_with_no_order_of_grasps_is_solved_by_a_push_in_physics(
 
 def test_without_pushes_the_same_pair_is_not_retrieved() -> None:
     result = run_episode(pair_scene(), EpisodeOptions(physics=False, hand=STRAIGHT_ONLY,
-                                                      max_pushes=0))
+                                                      pushes=PushPolicyOptions(max_pushes=0)))
     assert not result.success and result.pushes == 0
 
 
@@ -297,7 +298,7 @@ def test_a_first_round_with_no_plan_pushes_with_the_round_s_own_order() -> None:
     # search no order; the push search must run in the arm's cone (it once ran in none)
     scene = generate(GeneratorOptions(n=20), 21)
     assert hand_clearing(scene, scene.target, hand=HAND) is None
-    result = run_episode(scene, EpisodeOptions(physics=False, seed=21, max_pushes=1,
-                                               max_picks=1))
+    result = run_episode(scene, EpisodeOptions(physics=False, seed=21, max_picks=1,
+                                               pushes=PushPolicyOptions(max_pushes=1)))
     assert result.steps and result.steps[0].kind == "push"
     assert result.steps[0].recoveries[0].detail == "the task layer finds no plan"

@@ -11,6 +11,7 @@ import pytest
 
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
+from tamp.executor.push_policy import PushPolicyOptions
 from tamp.motion.grasps import grasp_poses, slide_poses
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.task.geometry import Layout, is_accessible
@@ -149,7 +150,7 @@ def test_a_touching_pair_near_the_back_wall_is_solved_by_a_slide_and_pull_in_phy
 
 def test_without_the_slide_the_same_pair_cannot_be_retrieved_by_grasps() -> None:
     result = run_episode(pair_scene(), EpisodeOptions(physics=False, hand=STRAIGHT_ONLY,
-                                                      max_pushes=0))
+                                                      pushes=PushPolicyOptions(max_pushes=0)))
     assert not result.success
     assert result.slides == 0
 

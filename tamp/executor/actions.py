@@ -1,11 +1,13 @@
 """The executor's typed contracts: actions, their plans and failures, recoveries.
 
-An *action* is one move the robot is asked to make; an *action planner* turns it into a
-:class:`~tamp.core.segment.Segment` sequence on the planning world, or answers with a
-:class:`PlanFailure` that says which stage failed and why. The recovery policy
-(:mod:`tamp.executor.policy`) reads those failures and chooses the next action; the episode
-(:mod:`tamp.executor.episode`) executes the first plan that works. A new kind of move is a new
-action type with its own planner module behind :class:`ActionPlanner`.
+An *action* is one move the robot is asked to make; an *action planner* (:class:`ActionPlanner`)
+turns it into a :class:`~tamp.core.segment.Segment` sequence on the planning world, or answers
+with a :class:`PlanFailure` that says which stage failed and why. A *policy*
+(:class:`ActionPolicy`: the picks' :mod:`tamp.executor.policy`, the pushes'
+:mod:`tamp.executor.push_policy`) hands out actions, reads those failures and chooses the next
+action; the episode (:mod:`tamp.executor.episode`) executes the first plan a policy accepts. A
+new kind of move is a new action type with its own planner module behind
+:class:`ActionPlanner`, handed out by a policy.
 
 Every kind is a string-valued enum, so records compare with and serialise as plain strings.
 """
@@ -13,22 +15,25 @@ Every kind is a string-valued enum, so records compare with and serialise as pla
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol
 
 from tamp.core.segment import Segment, SegmentKind
 from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S
+from tamp.scene import Scene
 from tamp.task.placement import PutDownSite
 from tamp.task.plan import Decision
 from tamp.task.push import Push
 from tamp.task.slide import Slide
 
 __all__ = [
+    "PUSH_BRANCHES",
+    "Action",
     "ActionKind",
     "ActionPlan",
     "ActionPlanner",
+    "ActionPolicy",
     "EpisodeFailure",
     "FailureKind",
     "PickAction",
@@ -37,8 +42,13 @@ __all__ = [
     "PushRollout",
     "Recovery",
     "RecoveryKind",
+    "RolloutLimits",
     "Stage",
+    "planner_failure",
 ]
+
+#: IK seeds of the pre-push tried, at most, for a branch on which the push's lines hold.
+PUSH_BRANCHES = 6
 
 
 class ActionKind(StrEnum):
@@ -165,6 +175,11 @@ class PlanFailure:
         return self.stage in (Stage.IK, Stage.CARTESIAN)
 
 
+def planner_failure(stage: Stage, object_id: str, what: str, reason: str) -> PlanFailure:
+    """The failure of a motion-planning stage, carrying the motion planner's ``reason``."""
+    return PlanFailure(stage, object_id, f"{what}: {reason}", motion_reason=reason)
+
+
 @dataclass(frozen=True)
 class EpisodeFailure:
     """Why an episode ended without the target.
@@ -202,9 +217,11 @@ class PickAction:
         The pick as chosen: by the task layer, or added by a recovery.
     phi : float
         World pull-out direction to plan (rad).
-    sites : Iterable[PutDownSite] | None
-        Where an obstacle may be put down, best first (iterated afresh by each plan);
-        ``None`` for the target, which is delivered home.
+    sites : tuple[PutDownSite, ...] | None
+        Where an obstacle may be put down, best first: the free staging slots, or, once none
+        of them took it, spots inside the shelf (the policy hands out the same pick again
+        with those; the planner keeps the pick it planned). ``None`` for the target, which
+        is delivered home.
     slide : Slide | None
         Leave by a slide-and-pull (:mod:`tamp.task.slide`): slide along ``phi``, turn, pull
         out along ``slide.exit_phi``. ``None``: straight out along ``phi``.
@@ -212,7 +229,7 @@ class PickAction:
 
     decision: Decision
     phi: float
-    sites: Iterable[PutDownSite] | None = None
+    sites: tuple[PutDownSite, ...] | None = None
     slide: Slide | None = None
 
     kind = ActionKind.PICK
@@ -220,6 +237,16 @@ class PickAction:
     @property
     def object(self) -> str:
         return self.decision.object
+
+    @property
+    def planned_deg(self) -> float:
+        """The direction the task layer asked for (deg)."""
+        return self.decision.approach_deg
+
+    @property
+    def moved(self) -> tuple[tuple[str, float, float], ...]:
+        """Objects the action moves on purpose but does not pick, with their predicted ends."""
+        return ()
 
     @property
     def phi_deg(self) -> float:
@@ -234,9 +261,12 @@ class PushAction:
     ----------
     push : Push
         The object, the hand's direction, the distance and the predicted ends.
+    branches : int
+        IK branches of the pre-push tried, at most (a push that only saves time tries one).
     """
 
     push: Push
+    branches: int = PUSH_BRANCHES
 
     kind = ActionKind.PUSH
 
@@ -251,6 +281,40 @@ class PushAction:
     @property
     def phi_deg(self) -> float:
         return self.push.phi_deg
+
+    @property
+    def planned_deg(self) -> float:
+        return self.push.phi_deg
+
+    @property
+    def moved(self) -> tuple[tuple[str, float, float], ...]:
+        return self.push.moved
+
+
+#: Every kind of action.
+Action = PickAction | PushAction
+
+
+@dataclass(frozen=True)
+class RolloutLimits:
+    """What a contact move's physics rollout may do (the episode's disturbance thresholds by
+    default); a moved object that ends farther from its prediction when executed is a push
+    error.
+
+    Attributes
+    ----------
+    others_m, others_deg : float
+        Largest shift (m) and tilt (deg) of an object not moved on purpose.
+    tilt_deg : float
+        Largest tilt of a moved object (deg).
+    error_m : float
+        Largest distance of a moved object's end from its prediction (m).
+    """
+
+    others_m: float = 0.01
+    others_deg: float = 10.0
+    tilt_deg: float = 10.0
+    error_m: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -267,6 +331,8 @@ class PushRollout:
         Largest tilt of a pushed object (deg).
     others_m, others_deg : float
         Largest shift (m) and tilt (deg) of an object not pushed.
+    limits : RolloutLimits
+        What the rollout was held to.
     """
 
     ends: tuple[tuple[str, float, float], ...]
@@ -274,6 +340,7 @@ class PushRollout:
     tilt_deg: float
     others_m: float
     others_deg: float
+    limits: RolloutLimits = RolloutLimits()
 
 
 @dataclass(frozen=True)
@@ -296,7 +363,7 @@ class ActionPlan:
         A push's physics rollout (``None`` for a pick).
     """
 
-    action: PickAction | PushAction
+    action: Action
     segments: tuple[Segment, ...]
     planner: str
     site: PutDownSite | None = None
@@ -320,8 +387,45 @@ class ActionPlan:
 
 
 class ActionPlanner(Protocol):
-    """Plans one kind of action on the planning world."""
+    """Plans one kind of action on the planning world.
 
-    def plan(self, action: PickAction | PushAction) -> ActionPlan | PlanFailure:
+    The episode calls :meth:`observe` before it asks for the plans of one policy, and
+    :meth:`close` after them.
+    """
+
+    def observe(self, scene: Scene) -> None:
+        """Plan from now on for ``scene`` (the planning world must show it)."""
+        ...
+
+    def plan(self, action: Action) -> ActionPlan | PlanFailure:
         """A full plan for ``action``, or why there is none."""
+        ...
+
+    def close(self) -> None:
+        """Release what the plans since :meth:`observe` held (collision checkers)."""
+        ...
+
+
+class ActionPolicy(Protocol):
+    """Hands out the actions of one observation, best first, and reads their plans.
+
+    Attributes
+    ----------
+    recoveries : list[Recovery]
+        What the policy did this round, in order; the executed step records them.
+    """
+
+    recoveries: list[Recovery]
+
+    def start(self) -> Action | None:
+        """The first action to plan; ``None``: nothing to try."""
+        ...
+
+    def after(self, failure: PlanFailure) -> Action | None:
+        """The next action after the last one's plan failed; ``None``: nothing left."""
+        ...
+
+    def accept(self, plan: ActionPlan) -> bool:
+        """Whether to execute ``plan`` (the last action's); False declines it and ends the
+        policy's round."""
         ...

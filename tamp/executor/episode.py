@@ -8,17 +8,20 @@ Each round of the loop (docs/design.md, "The executor"):
    the executed world's state;
 2. ask the task layer for a plan on that scene (never the rest of an old plan: every pick is
    replanned from what is observed);
-3. let the recovery policy (:mod:`tamp.executor.policy`) hand out actions, starting with the
-   plan's first accessible pick, and plan each on the planning world
-   (:mod:`tamp.executor.pick`) until one works or the policy has nothing left to try;
-4. execute its segments on the executed world (:class:`~tamp.sim.interpreter.SegmentInterpreter`)
-   and record the step;
+3. ask the policies in order for actions (:class:`~tamp.executor.actions.ActionPolicy`) and
+   plan each on the planning world with the planner of its kind
+   (:class:`~tamp.executor.actions.ActionPlanner`) until a policy accepts a plan or has
+   nothing left to try. The push policy (:mod:`tamp.executor.push_policy`) comes first when
+   the task layer finds no plan or the footprint search no order of grasps for the target;
+   then the pick policy (:mod:`tamp.executor.policy`), starting with the plan's first
+   accessible pick; then, if no pick plans, the push policy again; and after a planned
+   obstacle pick, the push policy's one push that saves robot time over it;
+4. execute the accepted plan's segments on the executed world
+   (:class:`~tamp.sim.interpreter.SegmentInterpreter`) and record the step
+   (:meth:`~tamp.executor.result.Step.of`);
 5. repeat until the target is home.
 
-When the footprint search finds no order of grasps for the target, the task layer finds no
-plan, or no pick of the round could be planned, the round pushes an object instead
-(:mod:`tamp.executor.push_choice` chooses, :mod:`tamp.executor.push` plans and rolls it out
-in physics), then observes and plans again. Pushes are counted apart from picks.
+Pushes are counted apart from picks.
 
 Planning never moves the executed world: the planners see only the planning world, a twin
 synchronised from each observation. An episode that cannot succeed ends with
@@ -28,7 +31,6 @@ synchronised from each observation. An episode that cannot succeed ends with
 from __future__ import annotations
 
 import functools
-import itertools
 import logging
 import math
 import time
@@ -39,25 +41,23 @@ import numpy as np
 
 from tamp.core.pose import tilt_deg
 from tamp.executor.actions import (
+    ActionKind,
     ActionPlan,
+    ActionPlanner,
+    ActionPolicy,
     EpisodeFailure,
     FailureKind,
-    PickAction,
     PlanFailure,
-    PushAction,
-    Recovery,
-    RecoveryKind,
-    Stage,
 )
 from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, PolicyOptions, RoundPolicy
-from tamp.executor.push import BRANCHES, PushPlanner
-from tamp.executor.push_choice import pushes_to_try
+from tamp.executor.push import PushPlanner
+from tamp.executor.push_policy import PushPolicy, PushPolicyOptions
 from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step
 from tamp.motion.ompl_adapter import seed_ompl
-from tamp.scenario import Event, Scenario, conflict
+from tamp.scenario import EventQueue, Scenario
 from tamp.scene import Scene, SceneError
 from tamp.sim.control import Controller, ControlOptions, FrameHook
 from tamp.sim.interpreter import SegmentInterpreter
@@ -66,14 +66,8 @@ from tamp.sim.world import World
 from tamp.task.geometry import Layout
 from tamp.task.hand import DISC, HandModel
 from tamp.task.methods import get_method
-from tamp.task.plan import Plan
-from tamp.task.push_search import RoundOrder, is_refused, push_key, round_order
 
-__all__ = ["TIME_PUSH_MISSES", "EpisodeOptions", "StepHook", "run_episode"]
-
-#: Time-saving pushes planned in vain (refused, or no faster) after which an episode stops
-#: looking for them: each costs a plan and a rollout, and the scene rarely changes its mind.
-TIME_PUSH_MISSES = 3
+__all__ = ["EpisodeOptions", "StepHook", "run_episode"]
 
 _log = logging.getLogger(__name__)
 
@@ -119,16 +113,8 @@ class EpisodeOptions:
         file's. The preshaped 3-finger hand spreads 74 mm to either side of the object's axis,
         far wider than the scene's r_g = 0.035 m disc; the executor's footprint search repairs
         the plans the disc makes (docs/design.md, "The hand's footprint").
-    max_pushes : int
-        Pushes an episode may make (0: none, grasps only).
-    push_reserve : int
-        Of those, how many only a round with no order of grasps (or none that plans) may use:
-        pushes that merely save time stop while no more are left.
-    push_tries : int
-        Ranked pushes planned (and rolled out) per round before the round gives up on pushing.
-    time_pushes : bool
-        Also push where a push saves robot time over the round's planned pick
-        (:meth:`_Episode._push`); False: push only where no grasp plan works.
+    pushes : PushPolicyOptions
+        The push policy's knobs (``max_pushes=0``: grasps only).
     """
 
     method: str = "vfh"
@@ -144,10 +130,7 @@ class EpisodeOptions:
     plan_hand: str = EPISODE_HAND
     hand: HandModel | None = None
     hand_radius: float | None = None
-    max_pushes: int = 6
-    push_reserve: int = 2
-    push_tries: int = 4
-    time_pushes: bool = True
+    pushes: PushPolicyOptions = field(default_factory=PushPolicyOptions)
 
     def __post_init__(self) -> None:
         if self.plan_hand not in HAND_KINDS:
@@ -171,7 +154,6 @@ class _Episode:
                  planning: World, on_frame: FrameHook | None,
                  on_step: StepHook | None, on_planning: Callable[[int], None] | None
                  ) -> None:
-        self.scenario = scenario
         self.options = options
         self.world = world
         self.planning = planning
@@ -188,17 +170,13 @@ class _Episode:
         self.task_hand = DISC if options.plan_hand == "disc" else hand
         # the policy plans a neighbour chain and in-shelf spots for the same hand
         self.plan_for = functools.partial(self.method, hand=self.task_hand)
-        self.picker = PickPlanner(Arm(planning, options.motion,
-                                      np.random.default_rng(options.seed)),
-                                  Faults(*options.faults), hand)
-        self.pusher = PushPlanner(self.picker.arm)
-        self.pushes_left = options.max_pushes
-        self.refused_pushes: set[tuple] = set()  # push_key()s refused or made
-        self.time_push_misses = 0  # time-saving pushes planned in vain
+        arm = Arm(planning, options.motion, np.random.default_rng(options.seed))
+        self.planners: dict[ActionKind, ActionPlanner] = {
+            ActionKind.PICK: PickPlanner(arm, Faults(*options.faults), hand),
+            ActionKind.PUSH: PushPlanner(arm)}
+        self.pushes = PushPolicy(hand, options.pushes)
         self.push_errors: list[PushError] = []
-        self.order = RoundOrder(None, 0.0)  # the footprint search's, this round
-        self.pending: list[Event] = list(scenario.events)
-        self.applied: list[str] = []
+        self.events = EventQueue(scenario.events)
         self.reference = {i: world.object_pose(i) for i in world.object_ids}
         self.relocated: list[str] = []
         self.steps: list[Step] = []
@@ -208,43 +186,21 @@ class _Episode:
         self.planning_s = 0.0
         self.initial_plan: tuple[str, ...] = ()
 
-    # ------------------------------------------------------------------ events
-    def apply_due_events(self) -> None:
-        """Apply the scenario events that are due; one the world no longer allows is skipped
-        (it is then reported as not fired)."""
-        for event in [e for e in self.pending
-                      if e.due(len(self.relocated), self.controller.time_s)]:
-            self.pending.remove(event)
-            w = self.world
-            try:
-                reason = conflict(event, w.observe_scene(self.scene0))
-            except SceneError as exc:
-                reason = str(exc)
-            if reason is not None:
-                _log.warning("event %s skipped: %s", event.describe(), reason)
-                continue
-            if event.action == "move" and event.object_id in w.object_ids:
-                assert event.to is not None
-                w.set_object_pose(event.object_id, w.standing_pose(event.object_id, *event.to))
-                self.reference[event.object_id] = w.object_pose(event.object_id)
-            elif event.action == "remove" and event.object_id in w.object_ids:
-                w.remove_object(event.object_id)
-                self.reference.pop(event.object_id, None)
-            elif event.action == "appear" and event.new_object is not None:
-                w.add_object(event.new_object)
-                self.reference[event.object_id] = w.object_pose(event.object_id)
-            self.applied.append(event.describe())
-            _log.info("event %s", event.describe())
-
     # -------------------------------------------------------------- the loop
     def run(self) -> EpisodeFailure | None:
         """Run to the end; return None on success or why the episode failed."""
         target = self.scene0.target
         while True:
-            if sum(s.kind == "pick" for s in self.steps) >= self.options.max_picks:
+            if sum(s.kind == ActionKind.PICK for s in self.steps) >= self.options.max_picks:
                 return EpisodeFailure(FailureKind.STEP_LIMIT, None,
                                       "too many picks without retrieving the target")
-            self.apply_due_events()
+            for event in self.events.apply_due(self.world, self.scene0, len(self.relocated),
+                                               self.controller.time_s):
+                # an object an event moved or brought is judged from where it stands now
+                if event.object_id in self.world.object_ids:
+                    self.reference[event.object_id] = self.world.object_pose(event.object_id)
+                else:
+                    self.reference.pop(event.object_id, None)
             if self.on_planning is not None:
                 self.on_planning(len(self.steps) + 1)
             t0 = time.perf_counter()
@@ -252,42 +208,40 @@ class _Episode:
                 scene = self.observe()
             except SceneError as exc:
                 return EpisodeFailure(FailureKind.TARGET_LOST, target, str(exc))
-            hand = self.task_hand
-            layout = Layout.from_scene(scene, hand)
-            plan = self.method(scene, layout=layout, hand=hand)
+            layout = Layout.from_scene(scene, self.task_hand)
+            plan = self.method(scene, layout=layout, hand=self.task_hand)
             if not self.initial_plan and plan.relocations:
                 self.initial_plan = plan.relocations
-            # every push decision of the round reads this observation's order (and its cone)
-            self.order = round_order(scene, self.policy_options.hand)
+            self.pushes.observe(scene)
+            found, failure = None, None
             if not plan.feasible:
-                if self._push(scene, t0, "the task layer finds no plan"):
-                    continue
-                self.planning_s += time.perf_counter() - t0
-                return EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
-            if self.pushes_left and self.order.objects is None and self._push(
-                    scene, t0, f"no order of grasps frees {target}"):
-                continue
-            policy = RoundPolicy(scene, layout, plan,
-                                 History(tuple(self.relocated), tuple(self.free_slots)),
-                                 self.plan_for, self.policy_options)
-            found = self._plan_round(scene, policy)
+                found = self._first(scene, self.pushes.needed("the task layer finds no plan"))
+                failure = EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
+            elif self.pushes.must_push:
+                found = self._first(scene, self.pushes.needed(
+                    f"no order of grasps frees {target}"))
+            if found is None and failure is None:
+                picks = RoundPolicy(scene, layout, plan,
+                                    History(tuple(self.relocated), tuple(self.free_slots)),
+                                    self.plan_for, self.policy_options)
+                found = self._first(scene, picks)
+                if found is None:
+                    failure = picks.failure or EpisodeFailure(
+                        FailureKind.NO_CANDIDATE, None,
+                        "none of the plan's picks is accessible now")
+                    found = self._first(scene, self.pushes.needed(str(failure)))
+                elif self.pushes.saves_time(found[0]):
+                    found = self._first(scene, self.pushes.saving(found[0])) or found
             if found is None:
-                failure = policy.failure or EpisodeFailure(
-                    FailureKind.NO_CANDIDATE, None, "none of the plan's picks is accessible now")
-                if self._push(scene, t0, str(failure)):
-                    continue
                 self.planning_s += time.perf_counter() - t0
                 return failure
-            if self._saves_time(scene, found) and self._push(
-                    scene, t0, "a push saves robot time over the planned pick", found):
-                continue
-            plan_time_s = time.perf_counter() - t0
-            self.planning_s += plan_time_s
-            policy.accept(found)
-            self._execute(found, policy, plan, plan_time_s)
-            if found.action.object == target:
-                return None
-            self.relocated.append(found.action.object)
+            self._execute(*found, plan_time_s=time.perf_counter() - t0,
+                          planned_object=plan.decisions[0].object if plan.decisions else None)
+            action = found[0].action
+            if action.kind == ActionKind.PICK:
+                if action.object == target:
+                    return None
+                self.relocated.append(action.object)
 
     def observe(self) -> Scene:
         """The scene as the task layer sees it, with the planning world brought up to date."""
@@ -298,139 +252,60 @@ class _Episode:
         robot = replace(observed.robot, gripper_radius=self.options.hand_radius)
         return replace(observed, robot=robot)
 
-    # ---------------------------------------------------------------- pushes
-    def _saves_time(self, scene: Scene, found: ActionPlan) -> bool:
-        """Whether to look for a push that saves robot time over ``found`` (an obstacle's
-        pick, with more picks to come)."""
-        picks = self.order.picks
-        return (self.options.time_pushes and self.pushes_left > self.options.push_reserve
-                and self.time_push_misses < TIME_PUSH_MISSES
-                and found.action.object != scene.target and picks is not None and picks >= 2)
+    def _first(self, scene: Scene, policy: ActionPolicy
+               ) -> tuple[ActionPlan, ActionPolicy] | None:
+        """Plan ``policy``'s actions in turn; the first plan it accepts, or None."""
+        for planner in self.planners.values():
+            planner.observe(scene)
+        try:
+            action = policy.start()
+            while action is not None:
+                result = self.planners[action.kind].plan(action)
+                if not isinstance(result, PlanFailure):
+                    return (result, policy) if policy.accept(result) else None
+                _log.debug("plan failed: %s %s", result.stage, result.detail)
+                action = policy.after(result)
+            return None
+        finally:
+            for planner in self.planners.values():
+                planner.close()
 
-    def _push(self, scene: Scene, t0: float, why: str, instead: ActionPlan | None = None
-              ) -> bool:
-        """Plan the best push that holds in its rollout and run it; False if there is none.
+    # --------------------------------------------------------------- execute
+    def _execute(self, found: ActionPlan, policy: ActionPolicy, *, plan_time_s: float,
+                 planned_object: str | None) -> None:
+        """Run ``found``'s segments on the executed world and record the step."""
+        self.planning_s += plan_time_s
+        start = self.controller.time_s
+        for segment in found.segments:
+            self.interpreter.run(segment)
+        duration_s = self.controller.time_s - start
+        site = found.site
+        if site is not None and not site.in_shelf:
+            self.free_slots.remove(site.xy)
+        if found.rollout is not None:
+            self._check_moved(found)
+        step = Step.of(found, target=self.scene0.target, plan_time_s=plan_time_s,
+                       duration_s=duration_s, recoveries=tuple(policy.recoveries),
+                       planned_object=planned_object)
+        _log.info("step %d: %s %s along %.1f deg (%.1f s)", len(self.steps) + 1, step.kind,
+                  ", ".join(step.pushed) or step.object, step.approach_deg, step.duration_s)
+        self.steps.append(step)
+        if self.on_step is not None:
+            self.on_step(step)
 
-        ``t0`` is when the round's planning began (the push's step counts all of it). With
-        ``instead`` (the round's planned pick), one push after which fewer picks remain is
-        tried (:func:`~tamp.executor.push_choice.pushes_to_try`), and run only if its
-        planned robot time is less than that of the picks it saves, each reckoned as long as
-        ``instead``.
-        """
-        if self.pushes_left <= 0:
-            return False
-        hand = self.policy_options.hand
-        ranked = pushes_to_try(scene, hand, self.order, self.refused_pushes,
-                               saving=instead is not None)
-        tries = self.options.push_tries if instead is None else 1
-        self.pusher.observe(scene)
-        recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
-        for push, picks in itertools.islice(ranked, tries):
-            if is_refused(push, self.refused_pushes):
-                continue  # refused this round at another distance
-            # a push that only saves time tries the first IK branch alone: it is optional
-            result = self.pusher.plan(PushAction(push), branches=1 if instead else BRANCHES)
-            self.refused_pushes.add(push_key(push, distance=isinstance(result, PlanFailure)
-                                             and result.stage == Stage.ROLLOUT))
-            if instead is not None and (isinstance(result, PlanFailure)
-                                        or result.duration_s >= (self.order.picks - picks)
-                                        * instead.duration_s):
-                self.time_push_misses += 1
-            if isinstance(result, PlanFailure):
-                _log.debug("push refused: %s", result.detail)
-                recoveries.append(Recovery(RecoveryKind.PUSH, push.object, result.detail))
-                continue
-            if instead is not None:
-                saved = (self.order.picks - picks) * instead.duration_s
-                if result.duration_s >= saved:
-                    _log.debug("push of %s (%.1f s) saves no time over %d picks of %.1f s",
-                               push.object, result.duration_s, self.order.picks - picks,
-                               instead.duration_s)
-                    return False
-                recoveries.append(Recovery(RecoveryKind.PUSH, push.object, (
-                    f"push {result.duration_s:.1f} s planned against "
-                    f"{self.order.picks - picks} pick(s) of {instead.duration_s:.1f} s")))
-            plan_time_s = time.perf_counter() - t0
-            self.planning_s += plan_time_s
-            self.pushes_left -= 1
-            self._execute_push(result, picks, tuple(recoveries), plan_time_s)
-            return True
-        return False
-
-    def _execute_push(self, found: ActionPlan, picks: int, recoveries: tuple[Recovery, ...],
-                      plan_time_s: float) -> None:
-        action = found.action
-        assert isinstance(action, PushAction)
-        duration_s = self._run(found)
-        limits = self.pusher.limits  # what its rollout was held to
-        for name, x, y in action.push.moved:
+    def _check_moved(self, found: ActionPlan) -> None:
+        """Objects a contact move pushed: an error where one ended farther from its
+        prediction, or tipped more, than its rollout was allowed; from here on each is judged
+        from where it now stands."""
+        assert found.rollout is not None
+        limits = found.rollout.limits
+        for name, x, y in found.action.moved:
             before, now = self.reference[name], self.world.object_pose(name)
             error = math.dist(now.position[:2], (x, y))
             tilt = tilt_deg(before.orientation, now.orientation)
             if error > limits.error_m or tilt > limits.tilt_deg:
                 self.push_errors.append(PushError(name, round(error, 4), round(tilt, 2)))
-            # from here on the object is judged from where the push left it
             self.reference[name] = now
-        step = Step(
-            kind=action.kind, object=action.object,
-            is_target=action.object == self.scene0.target,
-            approach_deg=action.phi_deg, planned_deg=action.phi_deg,
-            planner=found.planner, plan_time_s=plan_time_s, duration_s=duration_s,
-            placed_at=None, recoveries=recoveries, planned_object=None,
-            pushed=action.push.pushed, push_distance=action.push.distance)
-        _log.info("step %d: pushed %s %.0f mm along %.1f deg (order of %d picks after it)",
-                  len(self.steps) + 1, ", ".join(step.pushed), action.push.distance * 1000,
-                  (action.phi_deg + 180.0) % 360.0, picks)
-        self._record(step)
-
-    def _plan_round(self, scene: Scene, policy: RoundPolicy) -> ActionPlan | None:
-        """Plan the policy's actions in turn; the first that works, or None."""
-        self.picker.observe(scene)
-        try:
-            action: PickAction | None = policy.start()
-            while action is not None:
-                result = self.picker.plan(action)
-                if not isinstance(result, PlanFailure):
-                    return result
-                _log.debug("plan failed: %s %s", result.stage, result.detail)
-                action = policy.after(result)
-            return None
-        finally:
-            self.picker.close()
-
-    # --------------------------------------------------------------- execute
-    def _run(self, found: ActionPlan) -> float:
-        """Execute a plan's segments on the executed world; the robot time they took (s)."""
-        start = self.controller.time_s
-        for segment in found.segments:
-            self.interpreter.run(segment)
-        return self.controller.time_s - start
-
-    def _record(self, step: Step) -> None:
-        self.steps.append(step)
-        if self.on_step is not None:
-            self.on_step(step)
-
-    def _execute(self, found: ActionPlan, policy: RoundPolicy, plan: Plan,
-                 plan_time_s: float) -> None:
-        duration_s = self._run(found)
-        site = found.site
-        if site is not None and not site.in_shelf:
-            self.free_slots.remove(site.xy)
-        action = found.action
-        step = Step(
-            kind=action.kind, object=action.object,
-            is_target=action.object == self.scene0.target,
-            approach_deg=action.phi_deg, planned_deg=action.decision.approach_deg,
-            planner=found.planner, plan_time_s=plan_time_s, duration_s=duration_s,
-            placed_at=None if site is None else site.xy,
-            placed_in=None if site is None else ("shelf" if site.in_shelf else "staging"),
-            recoveries=tuple(policy.recoveries),
-            planned_object=plan.decisions[0].object if plan.decisions else None,
-            slide=action.slide)
-        _log.info("step %d: %s along %.1f deg (%.1f s)", len(self.steps) + 1, step.object,
-                  step.approach_deg, step.duration_s)
-        self._record(step)
 
     # ------------------------------------------------------------ reporting
     def disturbed(self) -> tuple[Disturbance, ...]:
@@ -502,7 +377,7 @@ def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = Non
             relocations=tuple(episode.relocated), steps=tuple(episode.steps),
             execution_time_s=episode.controller.time_s, planning_time_s=episode.planning_s,
             disturbed=episode.disturbed(), push_errors=tuple(episode.push_errors),
-            events_applied=tuple(episode.applied),
+            events_applied=tuple(episode.events.applied),
             initial_plan=episode.initial_plan, budget=options.motion.motion.budget)
     finally:
         if planning is not None:

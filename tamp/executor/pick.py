@@ -34,10 +34,11 @@ from tamp.executor.actions import (
     Recovery,
     RecoveryKind,
     Stage,
+    planner_failure,
 )
 from tamp.executor.arm import CARTESIAN_STEP, Arm, Motions
 from tamp.executor.checkers import Checkers, near_neighbours
-from tamp.executor.put_down import plan_delivery, plan_put_down, planner_failure
+from tamp.executor.put_down import plan_delivery, plan_put_down
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses, slide_poses
 from tamp.robots.hand import fingertip_points, footprint
 from tamp.scene import Scene, SceneObject
@@ -68,12 +69,15 @@ class Faults:
     ik: int = 0
     planner: int = 0
 
-    def take(self, kind: str) -> bool:
-        left = getattr(self, kind)
-        if left > 0:
-            setattr(self, kind, left - 1)
-            return True
-        return False
+    def take_ik(self) -> bool:
+        """Whether to inject an IK failure now (one fewer left)."""
+        self.ik, taken = max(self.ik - 1, 0), self.ik > 0
+        return taken
+
+    def take_planner(self) -> bool:
+        """Whether to inject a planner timeout now (one fewer left)."""
+        self.planner, taken = max(self.planner - 1, 0), self.planner > 0
+        return taken
 
 
 def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start,
@@ -165,7 +169,10 @@ class PickPlanner:
     """Plans :class:`PickAction` values on the planning world.
 
     The collision checkers of a pick depend on the object and on the observed scene; they are
-    made once per object and observation, and dropped at the next :meth:`observe`.
+    made once per object and observation, and dropped at the next :meth:`observe`. A pick
+    whose put-down sites all failed is kept until the next plan: the policy then hands out the
+    same pick with other sites (spots inside the shelf once no staging slot took the object),
+    and only the put-down is planned again.
 
     Parameters
     ----------
@@ -184,6 +191,7 @@ class PickPlanner:
         self.faults = faults if faults is not None else Faults()
         self._scene: Scene | None = None
         self._checkers: Checkers | None = None
+        self._kept: tuple[tuple, tuple[Motions, GraspPoses]] | None = None
 
     def observe(self, scene: Scene) -> None:
         """Plan from now on for ``scene`` (the planning world must show it)."""
@@ -192,6 +200,7 @@ class PickPlanner:
 
     def close(self) -> None:
         """Release the collision checkers."""
+        self._kept = None
         if self._checkers is not None:
             self._checkers.close()
             self._checkers = None
@@ -213,12 +222,17 @@ class PickPlanner:
         scene = self._scene
         obj = scene.object(action.object)
         checkers = self._checkers_for(obj.id)
-        if self.faults.take("ik"):
-            return PlanFailure(Stage.IK, obj.id, f"injected IK failure for {obj.id}")
-        picked = self._pick(obj, action.phi, checkers, self.faults.take("planner"),
-                            action.slide)
-        if isinstance(picked, PlanFailure):
-            return picked
+        same_pick = (action.decision, action.phi, action.slide)
+        kept, self._kept = self._kept, None
+        if kept is not None and kept[0] == same_pick:
+            picked = kept[1]  # other sites for the pick planned last: the put-down alone
+        else:
+            if self.faults.take_ik():
+                return PlanFailure(Stage.IK, obj.id, f"injected IK failure for {obj.id}")
+            picked = self._pick(obj, action.phi, checkers, self.faults.take_planner(),
+                                action.slide)
+            if isinstance(picked, PlanFailure):
+                return picked
         pick, poses = picked
         held = HeldObject(obj.id, poses.grasp_from_object)
         site = None
@@ -234,6 +248,7 @@ class PickPlanner:
                 _log.debug("put-down of %s at %s failed: %s", obj.id, candidate, result.detail)
                 rest = result
             if rest is None or isinstance(rest, PlanFailure):
+                self._kept = (same_pick, picked)
                 detail = f" (last: {rest.detail})" if rest is not None else ""
                 return PlanFailure(Stage.PLACEMENT, obj.id, f"no staging slot or free spot "
                                    f"inside the shelf takes {obj.id}{detail}")
@@ -341,7 +356,8 @@ class PickPlanner:
                                      inject_failure=inject_planner_failure)
             transit = query.result
             if not transit.success:
-                return planner_failure(Stage.TRANSIT, obj.id, f"transit to {obj.id}", transit)
+                return planner_failure(Stage.TRANSIT, obj.id, f"transit to {obj.id}",
+                                       transit.reason)
         segments = (
             # the hand opens to fit the object before it leaves: transit, pre-grasp and
             # approach were checked with that opening

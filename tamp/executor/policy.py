@@ -25,9 +25,10 @@ it (docs/design.md, "Recovery policy"):
 - ``other_object``: the pick failed otherwise; the plan's next accessible pick is tried;
 - ``planner_budget``: the failure was an OMPL query that had already been retried with a
   bigger budget (the retry itself lives in the motion layer);
-- an obstacle is put down at the first of its :class:`~tamp.task.placement.PutDownSites`
-  that works: a free staging slot, else a free spot inside the shelf (``shelf_placement``,
-  recorded by :meth:`RoundPolicy.accept` once the planner found one).
+- an obstacle is put down at the first of its sites that works: a free staging slot, else,
+  once no slot took it, the same pick is handed out again with free spots inside the shelf
+  (:func:`~tamp.task.placement.shelf_spots`; ``shelf_placement``, recorded by
+  :meth:`RoundPolicy.accept` once the planner found one).
 
 The target's own failure, with no neighbour to free, ends the episode; so does an empty queue.
 """
@@ -35,7 +36,7 @@ The target's own failure, with no neighbour to free, ends the episode; so does a
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -117,44 +118,6 @@ class History:
     free_slots: tuple[tuple[float, float], ...] = ()
 
 
-@dataclass(frozen=True)
-class PutDownSites:
-    """The sites tried for one obstacle, best first; iterating computes them lazily.
-
-    The free staging slots come first, in their order; the spots inside the shelf
-    (:func:`shelf_spots`, which costs task-layer plans) are computed only when iteration gets
-    past the slots.
-
-    Attributes
-    ----------
-    scene : Scene
-        The scene as observed before the pick.
-    object_id : str
-    slots : tuple[tuple[float, float], ...]
-        Free staging slots (world xy, m).
-    method : callable
-        The task layer's planner, ``Scene -> Plan``.
-    shelf_limit : int
-        Most spots inside the shelf.
-    hand : HandModel
-        The robot hand that puts the object down.
-    """
-
-    scene: Scene
-    object_id: str
-    slots: Sequence[tuple[float, float]]
-    method: Callable[[Scene], Plan]
-    shelf_limit: int
-    hand: HandModel
-
-    def __iter__(self) -> Iterator[PutDownSite]:
-        for slot in self.slots:
-            yield PutDownSite.staging_slot(slot, self.scene.robot.base)
-        yield from shelf_spots(self.scene, self.object_id, self.method,
-                               hand=self.hand, limit=self.shelf_limit)
-
-
-
 def candidates(layout: Layout, decisions: Sequence[Decision]) -> list[Decision]:
     """The plan's picks that are accessible now (the exact test), in plan order."""
     present = layout.all_present()
@@ -226,13 +189,14 @@ class RoundPolicy:
         self._blocked: PlanFailure | None = None
         self._unreachable: list[float] = []
         self._slid = False  # a slide-and-pull of the current pick was out of reach
+        self._in_shelf = False  # the current pick's last plan offered the spots in the shelf
 
     def start(self) -> PickAction | None:
         """The first action of the round; ``None`` if the plan has no accessible pick."""
         return self._next_decision()
 
-    def accept(self, plan: ActionPlan) -> None:
-        """Record what the plan that will be executed chose: an in-shelf put-down."""
+    def accept(self, plan: ActionPlan) -> bool:
+        """Record what the plan chose (an in-shelf put-down); a planned pick is always taken."""
         site = plan.site
         if site is not None and site.in_shelf:
             self.recoveries.append(Recovery(
@@ -240,11 +204,18 @@ class RoundPolicy:
                 f"{plan.action.object}: no staging slot took it; put down inside the shelf at "
                 f"({site.x:.3f}, {site.y:.3f})"))
         self.recoveries.extend(plan.recoveries)
+        return True
 
     def after(self, failure: PlanFailure) -> PickAction | None:
         """The next action after the last one failed with ``failure``; ``None``: give up."""
         decision = self._decision
         assert decision is not None, "after() follows start()"
+        if failure.stage == Stage.PLACEMENT and not self._in_shelf:
+            self._in_shelf = True
+            action = self._action(self._directions.phis[self._k])
+            if action.sites:
+                return action  # the same pick, put down inside the shelf
+        self._in_shelf = False
         if failure.stage == Stage.APPROACH and failure.blocking and self._blocked is None:
             self._blocked = failure
         if failure.unreachable:
@@ -277,13 +248,20 @@ class RoundPolicy:
 
     # -------------------------------------------------------------- internals
     def _action(self, phi: float) -> PickAction:
+        """The current pick along ``phi``: put down at the free staging slots, or (once none
+        of them took it) at the free spots inside the shelf."""
         decision = self._decision
         assert decision is not None
         slide = self._directions.slide(self._k)
         if decision.object == self.scene.target:
             return PickAction(decision, phi, slide=slide)
-        sites = PutDownSites(self.scene, decision.object, self.history.free_slots,
-                             self.method, self.options.shelf_spots, self.options.hand)
+        if self._in_shelf:
+            sites = shelf_spots(self.scene, decision.object, self.method,
+                                hand=self.options.hand, limit=self.options.shelf_spots)
+        else:
+            base = self.scene.robot.base
+            sites = tuple(PutDownSite.staging_slot(slot, base)
+                          for slot in self.history.free_slots)
         return PickAction(decision, phi, sites, slide=slide)
 
     def _next_decision(self) -> PickAction | None:

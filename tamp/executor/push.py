@@ -19,24 +19,30 @@ Approach, push and withdrawal let the hand touch the pushed objects and nothing 
 the plan is returned, those three moves are *rolled out* with physics on the planning world,
 as it was observed: the plan is refused (stage ``rollout``) if an object not pushed moves more
 than 1 cm or tips more than 10 deg, a pushed object tips more than 10 deg, or a pushed object
-ends more than 2 cm from its prediction (:class:`PushLimits`). The planning world is put back
-exactly afterwards; the executed world runs the same moves with physics, in ``--kinematic``
-mode too (:attr:`~tamp.core.segment.Segment.contact`).
+ends more than 2 cm from its prediction (:class:`~tamp.executor.actions.RolloutLimits`). The
+planning world is put back exactly afterwards; the executed world runs the same moves with
+physics, in ``--kinematic`` mode too (:attr:`~tamp.core.segment.Segment.contact`).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from tamp.core.pose import tilt_deg
 from tamp.core.segment import Segment, SegmentKind
-from tamp.executor.actions import ActionPlan, PlanFailure, PushAction, PushRollout, Stage
+from tamp.executor.actions import (
+    ActionPlan,
+    PlanFailure,
+    PushAction,
+    PushRollout,
+    RolloutLimits,
+    Stage,
+    planner_failure,
+)
 from tamp.executor.arm import Arm
-from tamp.executor.put_down import planner_failure
 from tamp.robots.config import RobotConfig
 from tamp.robots.hand import hand_geometry
 from tamp.scene import Scene
@@ -45,8 +51,8 @@ from tamp.sim.control import Controller, ControlOptions
 from tamp.sim.ik import solve_ik
 from tamp.sim.interpreter import SegmentInterpreter
 
-__all__ = ["BRANCHES", "HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushLimits", "PushPlanner",
-           "pusher_fingers", "world_from_pusher"]
+__all__ = ["HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushPlanner", "pusher_fingers",
+           "world_from_pusher"]
 
 #: Speed of the pushing line (m/s); the limit is 5 cm/s.
 PUSH_SPEED = 0.03
@@ -59,28 +65,6 @@ TIP_HEIGHT = 0.02
 STANDOFF = 0.05
 #: Gap between the thumb and the object when the approach ends (m).
 CONTACT_GAP = 0.002
-#: IK seeds of the pre-push tried, at most, for a branch on which the three lines hold.
-BRANCHES = 6
-
-
-@dataclass(frozen=True)
-class PushLimits:
-    """What a push's rollout may do (the episode's disturbance thresholds by default).
-
-    Attributes
-    ----------
-    others_m, others_deg : float
-        Largest shift (m) and tilt (deg) of an object not pushed.
-    tilt_deg : float
-        Largest tilt of a pushed object (deg).
-    error_m : float
-        Largest distance of a pushed object's end from its prediction (m).
-    """
-
-    others_m: float = 0.01
-    others_deg: float = 10.0
-    tilt_deg: float = 10.0
-    error_m: float = 0.02
 
 
 def pusher_fingers(robot: RobotConfig) -> tuple[float, ...]:
@@ -118,21 +102,25 @@ class PushPlanner:
     ----------
     arm : Arm
         Motion queries on the planning world.
-    limits : PushLimits, optional
+    limits : RolloutLimits, optional
+        What a rollout may do.
     """
 
-    def __init__(self, arm: Arm, limits: PushLimits | None = None) -> None:
+    def __init__(self, arm: Arm, limits: RolloutLimits | None = None) -> None:
         self.arm = arm
-        self.limits = limits or PushLimits()
+        self.limits = limits or RolloutLimits()
         self._scene: Scene | None = None
 
     def observe(self, scene: Scene) -> None:
         """Plan from now on for ``scene`` (the planning world must show it)."""
         self._scene = scene
 
-    def plan(self, action: PushAction, branches: int = BRANCHES) -> ActionPlan | PlanFailure:
-        """The push's motions, rolled out in physics; or why there are none (``branches``:
-        IK branches of the pre-push tried, at most)."""
+    def close(self) -> None:
+        """Nothing to release: a push's checkers live for one plan."""
+
+    def plan(self, action: PushAction) -> ActionPlan | PlanFailure:
+        """The push's motions, rolled out in physics; or why there are none (up to
+        ``action.branches`` IK branches of the pre-push are tried)."""
         assert self._scene is not None, "observe() a scene before planning"
         scene, arm, push = self._scene, self.arm, action.push
         world = arm.world
@@ -154,18 +142,19 @@ class PushPlanner:
             q_start = world.arm_q()
             with world.preserved():
                 world.set_fingers(fingers)
-                found = self._lines(pre, contact, end, q_start, free, pushing, branches)
-                if isinstance(found, str):
-                    return PlanFailure(Stage.IK if found == "ik" else Stage.CARTESIAN, obj.id,
-                                       f"no verified IK for the push of {obj.id} at "
-                                       f"{push.phi_deg:.1f} deg" if found == "ik" else
-                                       f"no straight push of {obj.id} along "
-                                       f"{(push.phi_deg + 180) % 360:.1f} deg")
+                found = self._lines(pre, contact, end, q_start, free, pushing,
+                                    action.branches)
+                if found == Stage.IK:
+                    return PlanFailure(Stage.IK, obj.id, f"no verified IK for the push of "
+                                       f"{obj.id} at {push.phi_deg:.1f} deg")
+                if found == Stage.CARTESIAN:
+                    return PlanFailure(Stage.CARTESIAN, obj.id, f"no straight push of {obj.id} "
+                                       f"along {(push.phi_deg + 180) % 360:.1f} deg")
                 ik, approach, moving, back = found
                 transit = arm.joint_motion(q_start, ik.q, free, None).result
                 if not transit.success:
                     return planner_failure(Stage.TRANSIT, obj.id, f"transit to push {obj.id}",
-                                           transit)
+                                           transit.reason)
             contact_moves = (Segment(SegmentKind.MOVE, "approach", approach[0], contact=True),
                              Segment(SegmentKind.MOVE, "push", moving[0], contact=True),
                              Segment(SegmentKind.MOVE, "withdraw", back[0], contact=True))
@@ -182,7 +171,7 @@ class PushPlanner:
                     home.close()
                 if not back_home.success:
                     return planner_failure(Stage.RETURN, obj.id, "return after the push",
-                                           back_home)
+                                           back_home.reason)
         finally:
             free.close()
             pushing.close()
@@ -194,8 +183,8 @@ class PushPlanner:
 
     def _lines(self, pre: np.ndarray, contact: np.ndarray, end: np.ndarray, q_start: np.ndarray,
                free, pushing, branches: int):
-        """The pre-push IK and the three straight lines on one arm branch, or ``"ik"`` /
-        ``"line"`` for what failed.
+        """The pre-push IK and the three straight lines on one arm branch, or the stage that
+        failed (``IK``: no IK from any seed; ``CARTESIAN``: a line failed on every branch).
 
         The rolled hand's oblique pushes often follow their lines on one IK branch only: the
         pre-push is solved as every IK is (the arm's configuration, home, then random
@@ -211,13 +200,13 @@ class PushPlanner:
                 yield solve_ik(arm.world, pre, seeds=(seed,), checker=free,
                                options=arm.settings.ik)
 
-        failed = "ik"
+        failed = Stage.IK
         for k, ik in enumerate(solutions()):
             if ik is None:
                 if k == 0:
                     return failed  # no IK from any seed: no branch to try
                 continue
-            failed = "line"
+            failed = Stage.CARTESIAN
             approach = arm.line(pre, contact, ik.q, pushing, detour=False)
             moving = None if approach is None else arm.line(
                 contact, end, approach[1], pushing, detour=False, speed=PUSH_SPEED)
@@ -250,10 +239,10 @@ class PushPlanner:
             else:
                 others_m = max(others_m, math.dist(now.position[:2], was.position[:2]))
                 others_deg = max(others_deg, turned)
-        return PushRollout(tuple(ends), error, tilt, others_m, others_deg)
+        return PushRollout(tuple(ends), error, tilt, others_m, others_deg, self.limits)
 
     def _refusal(self, rollout: PushRollout) -> str | None:
-        limits = self.limits
+        limits = rollout.limits
         if rollout.others_m > limits.others_m or rollout.others_deg > limits.others_deg:
             return (f"moved another object {rollout.others_m * 100:.1f} cm / "
                     f"{rollout.others_deg:.0f} deg")

@@ -22,24 +22,16 @@ import numpy as np
 
 from tamp.core.grasp import HeldObject
 from tamp.core.segment import Segment, SegmentKind
-from tamp.executor.actions import PlanFailure, Stage
+from tamp.executor.actions import PlanFailure, Stage, planner_failure
 from tamp.executor.arm import Arm, Motions
 from tamp.executor.checkers import Checkers
 from tamp.motion.grasps import grasp_poses
 from tamp.motion.grasps import world_from_grasp_frame as side_grasp_frame
-from tamp.motion.ompl_adapter import MotionResult
 from tamp.scene import SceneObject
 from tamp.sim.collision import make_collision_fn
 from tamp.task.placement import PutDownSite
 
-__all__ = ["planner_failure", "plan_delivery", "plan_put_down"]
-
-
-def planner_failure(stage: Stage, object_id: str, what: str, result: MotionResult
-                    ) -> PlanFailure:
-    """The failure of an OMPL stage, carrying the adapter's reason."""
-    return PlanFailure(stage, object_id, f"{what}: {result.reason}",
-                       motion_reason=result.reason)
+__all__ = ["plan_delivery", "plan_put_down"]
 
 
 def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Checkers
@@ -49,7 +41,7 @@ def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Che
         query = arm.joint_motion(q_start, arm.home, checkers.holding, held)
     result = query.result
     if not result.success:
-        return planner_failure(Stage.TRANSFER, held.object_id, "delivery to home", result)
+        return planner_failure(Stage.TRANSFER, held.object_id, "delivery to home", result.reason)
     return Motions((Segment(SegmentKind.MOVE, "transfer", arm.timed(result.path)),),
                    np.asarray(result.path[-1]), result.planner,
                    (query.retried_after,) if query.retried_after else ())
@@ -95,7 +87,7 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
         transfer_query = arm.joint_motion(q_start, entry_ik.q, checkers.holding, held)
         transfer = transfer_query.result
         if not transfer.success:
-            return planner_failure(Stage.TRANSFER, obj.id, f"transfer of {obj.id}", transfer)
+            return planner_failure(Stage.TRANSFER, obj.id, f"transfer of {obj.id}", transfer.reason)
         # After the release the object stands at the site: check the withdrawal against it.
         world.set_object_pose(obj.id, world.standing_pose(obj.id, site.x, site.y, floor_z))
         # the hand re-opens to the object's own opening and withdraws with it
@@ -126,7 +118,7 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
             home_query = arm.joint_motion(q_back, arm.home, after, None)
         home = home_query.result
         if not home.success:
-            return planner_failure(Stage.RETURN, obj.id, "return home", home)
+            return planner_failure(Stage.RETURN, obj.id, "return home", home.reason)
     segments = (
         Segment(SegmentKind.MOVE, "transfer", arm.timed(transfer.path)),
         *((Segment(SegmentKind.MOVE, "carry", carry[0]),) if carry is not None else ()),

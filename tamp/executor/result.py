@@ -7,7 +7,15 @@ from collections import Counter
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from tamp.executor.actions import ActionKind, EpisodeFailure, Recovery, RecoveryKind
+from tamp.executor.actions import (
+    ActionKind,
+    ActionPlan,
+    EpisodeFailure,
+    PushAction,
+    Recovery,
+    RecoveryKind,
+)
+from tamp.task.placement import Place
 from tamp.task.slide import Slide
 
 
@@ -34,7 +42,7 @@ class Step:
         Simulated robot time of this step's trajectories and gripper actions (s).
     placed_at : tuple[float, float] | None
         Where a relocated obstacle was put down (world xy, m); None for the target.
-    placed_in : str | None
+    placed_in : Place | None
         ``staging`` (the staging table) or ``shelf`` (a free spot inside the shelf).
     recoveries : tuple[Recovery, ...]
     planned_object : str | None
@@ -57,12 +65,42 @@ class Step:
     plan_time_s: float
     duration_s: float
     placed_at: tuple[float, float] | None
-    placed_in: str | None = None
+    placed_in: Place | None = None
     recoveries: tuple[Recovery, ...] = ()
     planned_object: str | None = None
     slide: Slide | None = None
     pushed: tuple[str, ...] = ()
     push_distance: float | None = None
+
+    @classmethod
+    def of(cls, found: ActionPlan, *, target: str, plan_time_s: float, duration_s: float,
+           recoveries: tuple[Recovery, ...], planned_object: str | None) -> Step:
+        """The record of ``found``, executed: every kind of action through one builder.
+
+        Parameters
+        ----------
+        found : ActionPlan
+        target : str
+            The episode's target.
+        plan_time_s, duration_s : float
+            Its planning wall time and robot time (s).
+        recoveries : tuple of Recovery
+            What its policy did this round.
+        planned_object : str | None
+            The task layer's first pick this round (for a pick; ``None`` for a push).
+        """
+        action, site = found.action, found.site
+        push = action.push if isinstance(action, PushAction) else None
+        return cls(
+            kind=action.kind, object=action.object, is_target=action.object == target,
+            approach_deg=action.phi_deg, planned_deg=action.planned_deg,
+            planner=found.planner, plan_time_s=plan_time_s, duration_s=duration_s,
+            placed_at=None if site is None else site.xy,
+            placed_in=None if site is None else site.place, recoveries=recoveries,
+            planned_object=None if push is not None else planned_object,
+            slide=None if push is not None else action.slide,
+            pushed=() if push is None else push.pushed,
+            push_distance=None if push is None else push.distance)
 
     @property
     def substituted(self) -> bool:

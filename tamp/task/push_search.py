@@ -23,18 +23,36 @@ from tamp.task.clearing import hand_clearing
 from tamp.task.hand import HandModel
 from tamp.task.push import Push, PushOptions, candidate_pushes
 
-__all__ = ["RoundOrder", "is_refused", "push_key", "ranked_pushes", "round_order"]
+__all__ = ["PushKey", "RoundOrder", "is_refused", "push_key", "ranked_pushes", "round_order"]
 
 
-def push_key(push: Push, *, distance: bool = False) -> tuple[str, int] | tuple[str, int, int]:
-    """What a refusal rules out: the object and the direction (deg), and with ``distance``
-    only that distance (mm; a rollout that tipped or misplaced may hold for a shorter push,
-    while a direction the arm cannot follow fails at every distance)."""
-    key = (push.object, round(push.phi_deg))
-    return (*key, round(push.distance * 1000.0)) if distance else key
+@dataclass(frozen=True)
+class PushKey:
+    """What a refusal rules out: pushes of an object along one direction, or one distance.
+
+    Attributes
+    ----------
+    object : str
+    phi_deg : int
+        The hand's direction, rounded (deg).
+    distance_mm : int | None
+        Only this distance, rounded (mm); ``None``: every distance.
+    """
+
+    object: str
+    phi_deg: int
+    distance_mm: int | None = None
 
 
-def is_refused(push: Push, refused: Collection[tuple]) -> bool:
+def push_key(push: Push, *, distance: bool = False) -> PushKey:
+    """What a refusal of ``push`` rules out: the object and the direction, and with
+    ``distance`` only that distance (a rollout that tipped or misplaced may hold for a shorter
+    push, while a direction the arm cannot follow fails at every distance)."""
+    return PushKey(push.object, round(push.phi_deg),
+                   round(push.distance * 1000.0) if distance else None)
+
+
+def is_refused(push: Push, refused: Collection[PushKey]) -> bool:
     """Whether ``refused`` (keys of :func:`push_key`) rules ``push`` out."""
     return push_key(push) in refused or push_key(push, distance=True) in refused
 
@@ -68,7 +86,7 @@ def round_order(scene: Scene, hand: HandModel) -> RoundOrder:
 
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None, half_angle_deg: float = 70.0,
-                  skip: Collection[tuple] = (), max_states: int = 3000,
+                  skip: Collection[PushKey] = (), max_states: int = 3000,
                   pair_budget: int = 600, objects: Collection[str] | None = None,
                   limit: int | None = None, max_picks: int = 12
                   ) -> Iterator[tuple[Push, int]]:
@@ -88,7 +106,7 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     options : PushOptions, optional
     half_angle_deg : float
         The clearing search's cone (deg).
-    skip : collection of tuple
+    skip : collection of PushKey
         Keys (:func:`push_key`) of pushes already refused or made.
     max_states : int
         The clearing search's bound per candidate (keeps the search to a second at N = 20).
