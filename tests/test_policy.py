@@ -19,7 +19,6 @@ from tamp.executor.actions import (
     Stage,
 )
 from tamp.executor.policy import (
-    HAND_CLEARING,
     History,
     PolicyOptions,
     RoundPolicy,
@@ -30,6 +29,7 @@ from tamp.task.geometry import Layout, leaves_between_walls
 from tamp.task.hand import PRESHAPED, hand_hits
 from tamp.task.methods import get_method
 from tamp.task.placement import Place, PutDownSite
+from tamp.task.plan import PickNote
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -120,7 +120,7 @@ def test_reach_blocked_when_every_clear_direction_is_out_of_reach_a_neighbour_is
         action = policy.after(failure(Stage.IK, action))
     assert action is not None and action.object == "n"
     assert kinds(policy)[-1] == RecoveryKind.REACH_BLOCKED
-    assert action.decision.note == HAND_CLEARING
+    assert action.decision.note == PickNote.HAND_CLEARING
     assert "footprint search" in policy.recoveries[-1].detail
 
 
@@ -152,7 +152,7 @@ def test_approach_blocked_with_the_footprint_blocked_everywhere_the_search_frees
         action = policy.after(failure(Stage.IK, action))
     assert action is not None and action.object in ("l", "r")
     assert kinds(policy)[-1] == RecoveryKind.APPROACH_BLOCKED
-    assert action.decision.note == HAND_CLEARING
+    assert action.decision.note == PickNote.HAND_CLEARING
 
 
 def test_a_failed_transit_tries_the_next_direction_then_sets_the_pick_aside() -> None:

@@ -62,15 +62,11 @@ from tamp.task.geometry import (
 )
 from tamp.task.hand import PRESHAPED, HandModel
 from tamp.task.placement import PutDownSite, shelf_spots
-from tamp.task.plan import Decision, Plan
+from tamp.task.plan import Decision, PickNote, Plan
 from tamp.task.slide import Slide
 
 __all__ = ["History", "PolicyOptions", "RoundPolicy", "candidates"]
 
-#: ``Decision.note`` of a pick that the footprint search chose.
-HAND_CLEARING = "hand_clearing"
-#: ``Decision.note`` of a neighbour picked because the hand met it.
-APPROACH_BLOCKED = "approach_blocked"
 
 
 @dataclass(frozen=True)
@@ -125,7 +121,7 @@ def candidates(layout: Layout, decisions: Sequence[Decision]) -> list[Decision]:
 
 
 def _recovery_pick(layout: Layout, i: int, theta: float, free: np.ndarray,
-                   note: str, slide: Slide | None = None) -> Decision:
+                   note: PickNote, slide: Slide | None = None) -> Decision:
     """A pick the policy adds: object i along ``theta`` (approach frame, rad), straight or as
     the first leg of ``slide``.
 
@@ -142,8 +138,8 @@ def _hand_pick(layout: Layout, pick: HandPick) -> Decision:
     """The footprint search's pick as a recovery pick."""
     i = layout.index(pick.object)
     return _recovery_pick(layout, i, float(wrap(pick.phi - layout.phi0[i])),
-                          free_intervals(layout, i, layout.all_present()), HAND_CLEARING,
-                          pick.slide)
+                          free_intervals(layout, i, layout.all_present()),
+                          PickNote.HAND_CLEARING, pick.slide)
 
 
 class RoundPolicy:
@@ -299,7 +295,7 @@ class RoundPolicy:
             if blocker is None and decision.object != self.scene.target:
                 blocker = self._around_pick(decision.object)
         if blocker is not None and kind is not None:
-            how = " (footprint search)" if blocker.note == HAND_CLEARING else ""
+            how = " (footprint search)" if blocker.note == PickNote.HAND_CLEARING else ""
             self.recoveries.append(Recovery(
                 kind, decision.object,
                 f"{failure.detail}; relocating {blocker.object} first{how}"))
@@ -370,7 +366,7 @@ class RoundPolicy:
             free = free_intervals(layout, i, present)
             if free.shape[0]:
                 mid = float(np.clip(0.0, free[0, 0], free[0, 1]))
-                return _recovery_pick(layout, i, mid, free, APPROACH_BLOCKED)
+                return _recovery_pick(layout, i, mid, free, PickNote.APPROACH_BLOCKED)
         for object_id in blocking:
             if object_id == scene.target or object_id not in layout.ids:
                 continue

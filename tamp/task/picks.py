@@ -14,7 +14,7 @@ from tamp.task.geometry import (
     to_world_deg,
     wrap,
 )
-from tamp.task.plan import Decision, Histogram
+from tamp.task.plan import Decision, Histogram, PickNote
 from tamp.task.slide import free_slide
 
 
@@ -25,7 +25,8 @@ class PlanningBug(AssertionError):
 def pick(layout: Layout, i: int, present: np.ndarray, *, free: np.ndarray | None = None,
          theta: float | None = None,
          blockers: tuple[int, ...] = (), histogram: Histogram | None = None,
-         parent: int | None = None, time_ms: float = 0.0, note: str = "") -> Decision:
+         parent: int | None = None, time_ms: float = 0.0, note: PickNote = PickNote.NONE
+         ) -> Decision:
     """Record that object i is pulled out now, and mark it gone in ``present``.
 
     Parameters

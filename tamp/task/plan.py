@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -51,6 +52,21 @@ class Histogram:
         return self.magnitude >= self.closed_value
 
 
+class PickNote(StrEnum):
+    """Where a pick comes from, when it is not the method's own first choice (printed as is)."""
+
+    NONE = ""
+    """The method chose it."""
+    REFUTED = "after a refuted free claim"
+    """Chosen again after the direction the method first found free proved blocked."""
+    FALLBACK = "fallback"
+    """The method's budget ran out: the accessible object nearest the target."""
+    HAND_CLEARING = "hand_clearing"
+    """Added by the executor's recovery: the footprint search's first pick."""
+    APPROACH_BLOCKED = "approach_blocked"
+    """Added by the executor's recovery: a neighbour the robot hand met."""
+
+
 @dataclass(frozen=True)
 class Decision:
     """One pick: an object pulled out straight along a direction that is free at its turn.
@@ -75,8 +91,8 @@ class Decision:
         The object this one was relocated for; ``None`` for the target and for fallback picks.
     time_ms : float
         Planner wall time spent deciding about this object, its sub-targets excluded (ms).
-    note : str
-        ``""``, or why this pick is special (``fallback``, ``false-free`` attempts, ...).
+    note : PickNote
+        Where the pick comes from, when it is not the method's own first choice.
     slide : Slide | None
         A slide-and-pull (:mod:`tamp.task.slide`): the object first slides along
         ``approach_deg``, turns, then leaves along the slide's exit. ``None``: a straight
@@ -91,7 +107,7 @@ class Decision:
     histogram: Histogram | None = None
     parent: str | None = None
     time_ms: float = 0.0
-    note: str = ""
+    note: PickNote = PickNote.NONE
     slide: Slide | None = None
 
 

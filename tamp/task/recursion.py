@@ -35,7 +35,7 @@ from tamp.task.geometry import (
 )
 from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
-from tamp.task.plan import Decision, Histogram, Plan
+from tamp.task.plan import Decision, Histogram, PickNote, Plan
 from tamp.task.slide import free_slide
 
 
@@ -90,7 +90,7 @@ class _Run:
         put_aside: set[int] = set()
         first: Choice | None = None
         own_ms = 0.0
-        note = ""
+        note = PickNote.NONE
         while True:
             t0 = time.perf_counter()
             excluded = frozenset(ancestors) | self.trapped | put_aside | {i}
@@ -108,7 +108,7 @@ class _Run:
                         time_ms=own_ms, note=note))
                     return True
                 self.failed_attempts += 1
-                note = "after a refuted free claim"
+                note = PickNote.REFUTED
             t0 = time.perf_counter()
             slides = self._slides(i)
             own_ms += (time.perf_counter() - t0) * 1e3
@@ -143,7 +143,7 @@ class _Run:
             return False
         distance = np.hypot(*(layout.world_xy[candidates] - layout.base_xy).T)
         j = candidates[int(np.argmin(distance))]
-        self.decisions.append(pick(layout, j, present, note="fallback"))
+        self.decisions.append(pick(layout, j, present, note=PickNote.FALLBACK))
         return True
 
 
