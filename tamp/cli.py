@@ -297,7 +297,7 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
     from dataclasses import replace
 
     from tamp.executor.arm import ARM_MOTION, MotionSettings
-    from tamp.executor.episode import EpisodeOptions
+    from tamp.executor.options import EpisodeOptions
 
     motion = replace(ARM_MOTION, planner=planner or ARM_MOTION.planner, budget=budget,
                      time_limit_s=time_limit or ARM_MOTION.time_limit_s)

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
+from tamp.executor.options import EpisodeOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.scenario import Scenario
 from tamp.scene import Scene
@@ -82,7 +83,8 @@ def test_a_target_the_walls_trap_is_reported_infeasible_without_moving() -> None
 _RUN = """
 import json, logging, sys
 logging.disable(logging.WARNING)
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
+from tamp.executor.options import EpisodeOptions
 from tamp.generator import GeneratorOptions, generate
 scene = generate(GeneratorOptions(n=4, min_gap=0.045), 0)
 result = run_episode(scene, EpisodeOptions(physics=False, seed=3))

@@ -13,7 +13,8 @@ import pytest
 from tamp.core.segment import SegmentKind
 from tamp.executor.actions import ActionPlan
 from tamp.executor.arm import Arm, MotionSettings
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
+from tamp.executor.options import EpisodeOptions
 from tamp.executor.pick import PickPlanner
 from tamp.executor.policy import History, RoundPolicy
 from tamp.generator import GeneratorOptions, generate

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from tamp.executor.checkers import near_neighbours
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
 from tamp.executor.hand import robot_hand
+from tamp.executor.options import EpisodeOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
 from tamp.executor.hand import robot_hand
+from tamp.executor.options import EpisodeOptions
 from tamp.executor.policy import PolicyOptions
 from tamp.executor.push_policy import PushPolicyOptions
 from tamp.generator import GeneratorOptions, generate

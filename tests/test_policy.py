@@ -78,10 +78,16 @@ def test_an_obstacle_is_put_down_on_a_free_staging_slot_first_then_inside_the_sh
     assert action is not None and action.object == "o"
     first = list(islice(action.sites, 2))
     assert [s.xy for s in first] == list(SLOTS) and not any(s.in_shelf for s in first)
-    # with every slot taken, in-shelf spots come
-    full = round_for(scene, slots=()).start()
-    spot = next(iter(full.sites))
+    # with every slot taken (or none taking it), the same pick comes with in-shelf spots
+    policy = round_for(scene, slots=())
+    full = policy.start()
+    assert full.sites == ()
+    again = policy.after(failure(Stage.PLACEMENT, full))
+    assert again is not None and (again.decision, again.phi) == (full.decision, full.phi)
+    spot = again.sites[0]
     assert spot.in_shelf and 0.0 < spot.x < scene.shelf.width and 0.0 < spot.y < scene.shelf.depth
+    # and when no spot takes it either, the policy moves on
+    assert policy.after(failure(Stage.PLACEMENT, again)) != again
 
 
 def test_directions_clear_the_walls_and_lie_apart() -> None:

@@ -14,8 +14,9 @@ import pytest
 from tamp.core.segment import SegmentKind
 from tamp.executor.actions import PushAction, Stage
 from tamp.executor.arm import Arm, MotionSettings
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
 from tamp.executor.hand import robot_hand
+from tamp.executor.options import EpisodeOptions
 from tamp.executor.push import PushPlanner
 from tamp.executor.push_policy import PushPolicyOptions
 from tamp.generator import GeneratorOptions, generate

@@ -118,7 +118,8 @@ def test_a_due_event_that_meets_the_world_of_its_time_is_a_conflict() -> None:
 
 
 def test_an_episode_skips_a_due_event_the_world_no_longer_allows_and_says_it_did_not_fire() -> None:
-    from tamp.executor.episode import EpisodeOptions, run_episode
+    from tamp.executor.episode import run_episode
+    from tamp.executor.options import EpisodeOptions
     from tamp.scenario import events_not_fired
 
     scene = Scene.load(SCENARIOS[0].parents[1] / "default.json")

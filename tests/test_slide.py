@@ -9,8 +9,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tamp.executor.episode import EpisodeOptions, run_episode
+from tamp.executor.episode import run_episode
 from tamp.executor.hand import robot_hand
+from tamp.executor.options import EpisodeOptions
 from tamp.executor.push_policy import PushPolicyOptions
 from tamp.motion.grasps import grasp_poses, slide_poses
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf

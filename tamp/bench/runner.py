@@ -295,7 +295,8 @@ def _run(job: Job) -> dict[str, Any]:
                 **pick_fields(0 if relocations is None else relocations + 1, 0, {})}
     from dataclasses import replace
 
-    from tamp.executor.episode import EpisodeOptions, run_episode
+    from tamp.executor.episode import run_episode
+    from tamp.executor.options import EpisodeOptions
 
     defaults = EpisodeOptions()
     motion = replace(defaults.motion, motion=replace(defaults.motion.motion, budget=job.budget))

@@ -19,9 +19,7 @@ Each round of the loop (docs/design.md, "The executor"):
 4. execute the accepted plan's segments on the executed world
    (:class:`~tamp.sim.interpreter.SegmentInterpreter`) and record the step
    (:meth:`~tamp.executor.result.Step.of`);
-5. repeat until the target is home.
-
-Pushes are counted apart from picks.
+5. repeat until the target is home (pushes are counted apart from picks).
 
 Planning never moves the executed world: the planners see only the planning world, a twin
 synchronised from each observation. An episode that cannot succeed ends with
@@ -35,7 +33,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -49,13 +47,13 @@ from tamp.executor.actions import (
     FailureKind,
     PlanFailure,
 )
-from tamp.executor.arm import Arm, MotionSettings
-from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
+from tamp.executor.arm import Arm
+from tamp.executor.options import EpisodeOptions
 from tamp.executor.pick import Faults, PickPlanner
-from tamp.executor.policy import History, PolicyOptions, RoundPolicy
+from tamp.executor.policy import History, RoundPolicy
 from tamp.executor.push import PushPlanner
-from tamp.executor.push_policy import PushPolicy, PushPolicyOptions
-from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step
+from tamp.executor.push_policy import PushPolicy
+from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step, disturbances
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.scenario import EventQueue, Scenario
 from tamp.scene import Scene, SceneError
@@ -64,87 +62,15 @@ from tamp.sim.interpreter import SegmentInterpreter
 from tamp.sim.snapshot import copy_state
 from tamp.sim.world import World
 from tamp.task.geometry import Layout
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.methods import get_method
 
-__all__ = ["EpisodeOptions", "StepHook", "run_episode"]
+__all__ = ["StepHook", "run_episode"]
 
 _log = logging.getLogger(__name__)
 
 #: Called with each step as soon as it has been executed (e.g. to print it).
 StepHook = Callable[[Step], None]
-
-
-@dataclass(frozen=True)
-class EpisodeOptions:
-    """Everything that decides an episode besides the scene.
-
-    Attributes
-    ----------
-    method : str
-        Task-layer method.
-    seed : int
-        Seeds IK restarts (``numpy.random.Generator``) and OMPL (``seed + 1``, since OMPL needs
-        a positive seed and seeds once per process).
-    physics : bool
-        Step pybullet physics (False: ``--kinematic``).
-    motion : MotionSettings
-    policy : PolicyOptions
-        The recovery policy's knobs (directions tried, search cone, shelf spots).
-    max_picks : int
-        Executed picks after which the episode gives up (``step_limit``).
-    staging_slots : int | None
-        Staging-table slots in use (``None``: all of them). Fewer slots make relocated
-        obstacles go into the shelf sooner (tests, small tables).
-    disturbance_m, disturbance_deg : float
-        A non-relocated object that moved more than this (m) or tipped more than this (deg)
-        is reported as disturbed.
-    faults : tuple[int, int]
-        ``(ik, planner)`` failures to inject (see :class:`~tamp.executor.pick.Faults`).
-    plan_hand : {"disc", "robot"}
-        The hand the task layer plans for: the paper's disc, or the robot hand's footprint
-        (the one the executor checks with, :attr:`hand`).
-    hand : HandModel | None
-        The robot hand's footprint the executor checks with (and ``policy.hand`` is replaced
-        by); ``None``: the scene robot's, its fingers fitted to each object unless
-        ``motion.fit_fingers`` is off (:func:`tamp.executor.hand.robot_hand`).
-    hand_radius : float | None
-        Gripper radius r_g (m) of the scene handed to the task layer; ``None`` keeps the scene
-        file's. The preshaped 3-finger hand spreads 74 mm to either side of the object's axis,
-        far wider than the scene's r_g = 0.035 m disc; the executor's footprint search repairs
-        the plans the disc makes (docs/design.md, "The hand's footprint").
-    pushes : PushPolicyOptions
-        The push policy's knobs (``max_pushes=0``: grasps only).
-    """
-
-    method: str = "vfh"
-    seed: int = 0
-    physics: bool = True
-    motion: MotionSettings = field(default_factory=MotionSettings)
-    policy: PolicyOptions = field(default_factory=PolicyOptions)
-    max_picks: int = 40
-    staging_slots: int | None = None
-    disturbance_m: float = 0.01
-    disturbance_deg: float = 10.0
-    faults: tuple[int, int] = (0, 0)
-    plan_hand: str = EPISODE_HAND
-    hand: HandModel | None = None
-    hand_radius: float | None = None
-    pushes: PushPolicyOptions = field(default_factory=PushPolicyOptions)
-
-    def __post_init__(self) -> None:
-        if self.plan_hand not in HAND_KINDS:
-            raise ValueError(f"unknown hand {self.plan_hand!r} (known: {', '.join(HAND_KINDS)})")
-
-    def robot_hand(self, model: str) -> HandModel:
-        """The robot hand's footprint for robot ``model``."""
-        if self.hand is not None:
-            return self.hand
-        return robot_hand(model, fitted=self.motion.fit_fingers)
-
-    @property
-    def mode(self) -> str:
-        return "physics" if self.physics else "kinematic"
 
 
 class _Episode:
@@ -309,27 +235,14 @@ class _Episode:
 
     # ------------------------------------------------------------ reporting
     def disturbed(self) -> tuple[Disturbance, ...]:
-        """Objects that moved without being picked or pushed: more than 1 cm or 10 deg (by
-        default).
-
-        An object that was picked (a relocated obstacle, the target) is judged by its pose
-        when the hand closed on it; every other object by its pose now; both against where it
-        stood at the start, or where the last push that moved it left it.
-        """
-        out = []
-        at_grasp = self.interpreter.at_grasp
-        for object_id, before in self.reference.items():
-            if object_id in at_grasp:
-                after = at_grasp[object_id]
-            elif object_id in self.world.object_ids and object_id not in self.world.attachments:
-                after = self.world.object_pose(object_id)
-            else:
-                continue
-            shift = math.dist(before.position[:2], after.position[:2])
-            tilt = tilt_deg(before.orientation, after.orientation)
-            if shift > self.options.disturbance_m or tilt > self.options.disturbance_deg:
-                out.append(Disturbance(object_id, round(shift, 4), round(tilt, 2)))
-        return tuple(out)
+        """Objects that moved without being picked or pushed (:func:`disturbances`): a picked
+        one judged by its pose when the hand closed on it, every other by its pose now."""
+        at_grasp, world = self.interpreter.at_grasp, self.world
+        after = {i: at_grasp[i] if i in at_grasp else world.object_pose(i)
+                 for i in self.reference
+                 if i in at_grasp or i in world.object_ids and i not in world.attachments}
+        return disturbances(self.reference, after, self.options.disturbance_m,
+                            self.options.disturbance_deg)
 
 
 def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = None, *,

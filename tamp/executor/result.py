@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from tamp.core.pose import Pose, tilt_deg
 from tamp.executor.actions import (
     ActionKind,
     ActionPlan,
@@ -115,6 +117,23 @@ class Disturbance:
     object: str
     moved_m: float
     tilted_deg: float
+
+
+def disturbances(reference: Mapping[str, Pose], after: Mapping[str, Pose], limit_m: float,
+                 limit_deg: float) -> tuple[Disturbance, ...]:
+    """The objects of ``after`` that moved more than ``limit_m`` (m) or tipped more than
+    ``limit_deg`` (deg) from their ``reference`` pose (where they stood at the start, or
+    where the last push or event left them), in ``reference``'s order."""
+    out = []
+    for object_id, before in reference.items():
+        if object_id not in after:
+            continue
+        now = after[object_id]
+        shift = math.dist(before.position[:2], now.position[:2])
+        tilt = tilt_deg(before.orientation, now.orientation)
+        if shift > limit_m or tilt > limit_deg:
+            out.append(Disturbance(object_id, round(shift, 4), round(tilt, 2)))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,85 @@
+"""What decides an episode besides the scene (:func:`tamp.executor.episode.run_episode`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tamp.executor.arm import MotionSettings
+from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
+from tamp.executor.policy import PolicyOptions
+from tamp.executor.push_policy import PushPolicyOptions
+from tamp.task.hand import HandModel
+
+__all__ = ["EpisodeOptions"]
+
+
+@dataclass(frozen=True)
+class EpisodeOptions:
+    """Everything that decides an episode besides the scene.
+
+    Attributes
+    ----------
+    method : str
+        Task-layer method.
+    seed : int
+        Seeds IK restarts (``numpy.random.Generator``) and OMPL (``seed + 1``, since OMPL needs
+        a positive seed and seeds once per process).
+    physics : bool
+        Step pybullet physics (False: ``--kinematic``).
+    motion : MotionSettings
+    policy : PolicyOptions
+        The recovery policy's knobs (directions tried, search cone, shelf spots).
+    max_picks : int
+        Executed picks after which the episode gives up (``step_limit``).
+    staging_slots : int | None
+        Staging-table slots in use (``None``: all of them). Fewer slots make relocated
+        obstacles go into the shelf sooner (tests, small tables).
+    disturbance_m, disturbance_deg : float
+        A non-relocated object that moved more than this (m) or tipped more than this (deg)
+        is reported as disturbed.
+    faults : tuple[int, int]
+        ``(ik, planner)`` failures to inject (see :class:`~tamp.executor.pick.Faults`).
+    plan_hand : {"disc", "robot"}
+        The hand the task layer plans for: the paper's disc, or the robot hand's footprint
+        (the one the executor checks with, :attr:`hand`).
+    hand : HandModel | None
+        The robot hand's footprint the executor checks with (and ``policy.hand`` is replaced
+        by); ``None``: the scene robot's, its fingers fitted to each object unless
+        ``motion.fit_fingers`` is off (:func:`tamp.executor.hand.robot_hand`).
+    hand_radius : float | None
+        Gripper radius r_g (m) of the scene handed to the task layer; ``None`` keeps the scene
+        file's. The preshaped 3-finger hand spreads 74 mm to either side of the object's axis,
+        far wider than the scene's r_g = 0.035 m disc; the executor's footprint search repairs
+        the plans the disc makes (docs/design.md, "The hand's footprint").
+    pushes : PushPolicyOptions
+        The push policy's knobs (``max_pushes=0``: grasps only).
+    """
+
+    method: str = "vfh"
+    seed: int = 0
+    physics: bool = True
+    motion: MotionSettings = field(default_factory=MotionSettings)
+    policy: PolicyOptions = field(default_factory=PolicyOptions)
+    max_picks: int = 40
+    staging_slots: int | None = None
+    disturbance_m: float = 0.01
+    disturbance_deg: float = 10.0
+    faults: tuple[int, int] = (0, 0)
+    plan_hand: str = EPISODE_HAND
+    hand: HandModel | None = None
+    hand_radius: float | None = None
+    pushes: PushPolicyOptions = field(default_factory=PushPolicyOptions)
+
+    def __post_init__(self) -> None:
+        if self.plan_hand not in HAND_KINDS:
+            raise ValueError(f"unknown hand {self.plan_hand!r} (known: {', '.join(HAND_KINDS)})")
+
+    def robot_hand(self, model: str) -> HandModel:
+        """The robot hand's footprint for robot ``model``."""
+        if self.hand is not None:
+            return self.hand
+        return robot_hand(model, fitted=self.motion.fit_fingers)
+
+    @property
+    def mode(self) -> str:
+        return "physics" if self.physics else "kinematic"
