@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tamp.scene import Scene
-from tamp.task.geometry import Layout, leaves_between_walls, wrap
+from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, points_out, wrap
+from tamp.task.geometry import Layout, leaves_between_walls
 from tamp.task.hand import PRESHAPED, HandModel, needed_backoff
 from tamp.task.slide import Slide, SlideTable, build_tables, slide_table
 
@@ -79,17 +80,16 @@ def _outside_bands(phis: np.ndarray, avoid: np.ndarray) -> np.ndarray:
 def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
            excluded: Mapping[str, Sequence[float]], straight_only: Collection[str] = ()
            ) -> _Table:
-    base_x, base_y = scene.robot.base
-    offsets = np.radians(sorted(range(-int(half_angle_deg), int(half_angle_deg) + 1), key=abs))
+    offsets = cone_offsets(half_angle_deg)
     phis, hits, slides = [], [], []
     layout = Layout.from_scene(scene, hand) if hand.slide else None
     if layout is not None:  # one vectorised sweep for every object's table
         build_tables(layout, [i for i, o in enumerate(scene.objects) if o.id not in straight_only])
     for i, obj in enumerate(scene.objects):
-        phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
+        phi0 = bearing_to_base(obj.x, obj.y, scene.robot.base)
         avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
         around = phi0 + offsets
-        keep = np.sin(around) < 0.0
+        keep = points_out(around)
         if walls:
             keep &= leaves_between_walls(scene, obj.id, around)
         keep &= _outside_bands(around, avoid)
@@ -118,7 +118,8 @@ def _clear_direction(table: _Table, i: int, present: np.ndarray
     return (float(table.phis[i][k]), table.way(i, k)) if clear.size and clear[k] else None
 
 
-def hand_clearing(scene: Scene, object_id: str, *, half_angle_deg: float = 70.0,
+def hand_clearing(scene: Scene, object_id: str, *,
+                  half_angle_deg: float = SEARCH_CONE_DEG,
                   walls: bool = True, hand: HandModel = PRESHAPED,
                   max_picks: int = 12, max_states: int = 20000,
                   excluded: Mapping[str, Sequence[float]] | None = None,

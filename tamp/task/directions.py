@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from tamp.scene import Scene
-from tamp.task.geometry import Layout, leaves_between_walls, wrap
+from tamp.task.angles import cone_offsets, wrap
+from tamp.task.geometry import Layout, leaves_between_walls
 from tamp.task.hand import HandModel, hand_hits_along
 from tamp.task.plan import Decision
 from tamp.task.slide import Slide, slide_table
@@ -61,10 +62,10 @@ def directions(scene: Scene, layout: Layout, decision: Decision, hand: HandModel
     i = layout.index(decision.object)
     phi0 = float(layout.phi0[i])
     planned = math.radians(decision.theta_deg)
-    half = math.radians(hand.half_angle_deg(scene.robot.approach_half_angle_deg))
+    cone_deg = hand.half_angle_deg(scene.robot.approach_half_angle_deg)
+    half = math.radians(cone_deg)
     free = [(math.radians(lo), math.radians(hi)) for lo, hi in decision.free_deg]
-    degrees = range(-int(math.degrees(half)), int(math.degrees(half)) + 1)
-    grid_thetas = [math.radians(k) for k in degrees]
+    grid_thetas = cone_offsets(cone_deg).tolist()
     grid_phis = wrap(phi0 + np.array(grid_thetas))
     open_ = leaves_between_walls(scene, decision.object, grid_phis)
     keys, phis = [], []

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tamp.scene import Scene
-from tamp.task.angles import wrap
+from tamp.task.angles import bearing_to_base, wrap
 from tamp.task.hand import DISC, HandModel, hand_half_angles
 from tamp.task.slide import build_tables, free_slide, slide_table
 
@@ -194,8 +194,7 @@ class Layout:
         base_xy = np.array(scene.robot.base, dtype=float)
         r_g, r_s = scene.robot.gripper_radius, scene.safety_margin
         half_angle = math.radians(hand.half_angle_deg(scene.robot.approach_half_angle_deg))
-        to_base = base_xy - world_xy
-        phi0 = np.arctan2(to_base[:, 1], to_base[:, 0])
+        phi0 = bearing_to_base(world_xy[:, 0], world_xy[:, 1], base_xy)
         corridor = radius + r_s + r_g if hand.is_disc else hand.strip_half_width(radius)
         pairs: tuple[Any, Any, Any]
         if len(radius) <= DENSE_LIMIT:

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tamp.scene import Scene
+from tamp.task.angles import SEARCH_CONE_DEG  # the search cone, re-exported here
 
 __all__ = ["DISC", "PRESHAPED", "SEARCH_CONE_DEG", "HandModel", "blocked_half_angle",
            "grasp_backoff", "hand_half_angles", "hand_hits", "hand_hits_along", "needed_backoff"]
@@ -130,10 +131,6 @@ class HandModel:
 #: The paper's model.
 DISC = HandModel()
 
-#: Half-angle (deg) of the cone of directions the executor searches for a pick whose fingers
-#: clear every neighbour: wider than the paper's 45 deg, since two side-by-side objects often
-#: part only at a slant; IK decides what the arm reaches.
-SEARCH_CONE_DEG = 70.0
 #: The preshaped JACO hand at 0.5 rad, the same for every object radius (docs/design.md, "The
 #: hand's footprint"): the preshaped fingertips spread 73.4 mm to either side of the object's
 #: axis and reach 35.4 mm beyond it; closed (past contact) they spread 47.4 mm and reach

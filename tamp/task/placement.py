@@ -30,7 +30,8 @@ from enum import StrEnum
 import numpy as np
 
 from tamp.scene import Scene, SceneError, SceneObject
-from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
+from tamp.task.angles import bearing_to_base, wrap
+from tamp.task.geometry import Layout, free_intervals, leaves_between_walls
 from tamp.task.hand import HandModel, hand_hits_along
 from tamp.task.plan import Plan
 
@@ -81,7 +82,7 @@ class PutDownSite:
     def staging_slot(cls, slot: tuple[float, float], base_xy: tuple[float, float]
                      ) -> PutDownSite:
         """A staging slot, the hand coming from the robot base's side."""
-        return cls(slot[0], slot[1], math.atan2(base_xy[1] - slot[1], base_xy[0] - slot[0]))
+        return cls(slot[0], slot[1], bearing_to_base(slot[0], slot[1], base_xy))
 
 
 def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *,

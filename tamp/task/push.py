@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tamp.scene import Scene, SceneObject
-from tamp.task.angles import wrap
+from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, wrap
 
 __all__ = ["Push", "PushOptions", "candidate_pushes", "predict"]
 
@@ -87,7 +87,7 @@ class PushOptions:
     palm_clearance_height: float = 0.125
     distances: tuple[float, ...] = (0.03, 0.045, 0.06, 0.09)
     direction_step_deg: float = 10.0
-    half_angle_deg: float = 70.0
+    half_angle_deg: float = SEARCH_CONE_DEG
     group_cone_deg: float = 20.0
     clearance: float = 0.005
     max_group: int = 3
@@ -264,16 +264,12 @@ def candidate_pushes(scene: Scene, options: PushOptions | None = None,
     ``objects``, default all) x the distances, the directions nearest the one to the base
     first."""
     options = options or PushOptions()
-    base_x, base_y = scene.robot.base
-    step = options.direction_step_deg
-    offsets = sorted((math.radians(k * step)
-                      for k in range(-int(options.half_angle_deg // step),
-                                     int(options.half_angle_deg // step) + 1)), key=abs)
+    offsets = cone_offsets(options.half_angle_deg, options.direction_step_deg).tolist()
     out = []
     chosen = [scene.object(i) for i in (scene.ids if objects is None else objects)]
     for offset in offsets:
         for obj in chosen:
-            phi0 = math.atan2(base_y - obj.y, base_x - obj.x)
+            phi0 = bearing_to_base(obj.x, obj.y, scene.robot.base)
             for distance in options.distances:
                 push = predict(scene, obj.id, phi0 + offset, distance, options)
                 if push is not None:

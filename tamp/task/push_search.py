@@ -19,6 +19,7 @@ from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 
 from tamp.scene import Scene
+from tamp.task.angles import SEARCH_CONE_DEG
 from tamp.task.clearing import hand_clearing
 from tamp.task.hand import HandModel
 from tamp.task.push import Push, PushOptions, candidate_pushes
@@ -67,7 +68,8 @@ def round_order(scene: Scene, hand: HandModel) -> RoundOrder:
 
 
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
-                  options: PushOptions | None = None, half_angle_deg: float = 70.0,
+                  options: PushOptions | None = None,
+                  half_angle_deg: float = SEARCH_CONE_DEG,
                   skip: Collection[tuple] = (), max_states: int = 3000,
                   pair_budget: int = 600, objects: Collection[str] | None = None,
                   limit: int | None = None, max_picks: int = 12

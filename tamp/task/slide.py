@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tamp.task.angles import wrap
+from tamp.task.angles import bearing_to_base, cone_steps, points_out, wrap
 from tamp.task.hand import hand_half_angles
 
 if TYPE_CHECKING:  # geometry imports this module for its accessibility test
@@ -183,12 +183,11 @@ def _candidates(layout: Layout, i: int) -> tuple[np.ndarray, np.ndarray]:
 
     phi0 = float(layout.phi0[i])
     wall_lo, wall_hi = wall_window(layout, i)
-    step = math.radians(DIRECTION_STEP_DEG)
-    count = int(math.floor(layout.half_angle / step + 1e-9))
-    thetas = np.arange(-count, count + 1) * step
+    # k * step in radians (not radians(k * step), a last bit apart for a 3 deg step)
+    steps = cone_steps(math.degrees(layout.half_angle), DIRECTION_STEP_DEG)
+    thetas = steps * math.radians(DIRECTION_STEP_DEG)
     thetas = thetas[(thetas < wall_lo) | (thetas > wall_hi)]
-    thetas = thetas[np.sin(phi0 + thetas) < 0.0]
-    thetas = thetas[np.argsort(np.abs(thetas), kind="stable")]
+    thetas = thetas[points_out(phi0 + thetas)]
     return (np.tile(thetas, len(DISTANCES)),
             np.repeat(np.asarray(DISTANCES, dtype=float), thetas.size))
 
@@ -215,8 +214,7 @@ def _build(layout: Layout, objects: list[int]) -> list[SlideTable]:
     # the slide ends inside the shelf, its corridor clear of both side walls
     inside = (x1 >= c) & (x1 <= width - c) & (y1 > 0.0)
     # the turning point's own window, and the exit at its end nearest phi
-    base_x, base_y = layout.base_xy.tolist()
-    phi0_1 = np.arctan2(base_y - y1, base_x - x1)
+    phi0_1 = bearing_to_base(x1, y1, layout.base_xy.tolist())
     lo, hi = open_windows(x1, y1, c, width, phi0_1, layout.half_angle)
     keep = inside & (hi - lo > 2.0 * EXIT_INSET)
     rel = wrap(phi - phi0_1)
