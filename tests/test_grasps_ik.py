@@ -21,8 +21,8 @@ from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.ik import IKOptions, pose_error, solve_grasp_ik, solve_ik, solve_ik_path
 from tamp.sim.world import DEFAULT_MOUNT, StagingArea, World
-from tamp.task.geometry import leaves_between_walls
 from tamp.task.hand import SEARCH_CONE_DEG
+from tamp.task.walls import leaves_between_walls
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")

@@ -18,8 +18,9 @@ from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
 from tamp.task.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
-from tamp.task.geometry import leaves_between_walls, wrap
-from tamp.task.hand import PRESHAPED, grasp_backoff, hand_hits, needed_backoff
+from tamp.task.geometry import wrap
+from tamp.task.hand import DISC, PRESHAPED, grasp_backoff, hand_hits, needed_backoff
+from tamp.task.walls import leaves_between_walls
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -93,7 +94,7 @@ def test_a_stop_short_beyond_the_grasps_limit_is_refused() -> None:
 
 
 def _pickable(scene: Scene, object_id: str, phi: float) -> bool:
-    return (math.sin(phi) < 0.0 and leaves_between_walls(scene, object_id, phi)
+    return (math.sin(phi) < 0.0 and leaves_between_walls(scene, object_id, phi, DISC)
             and hand_hits(scene, object_id, phi, PRESHAPED) == ())
 
 

@@ -66,6 +66,27 @@ def test_the_task_layer_is_pure_geometry(path: Path) -> None:
     assert not bad, f"{path.name} imports {sorted(bad)}"
 
 
+def test_the_task_layer_does_not_import_the_robots_layer() -> None:
+    users = {p.name for p in modules_of("task")
+             if any(m.startswith("tamp.robots") for m in imported_modules(p))}
+    assert not users, f"{sorted(users)} import tamp.robots: the robot's numbers come as values"
+
+
+def test_no_two_task_modules_import_each_other_even_lazily() -> None:
+    graph = {f"tamp.task.{p.stem}": {m for m in imported_modules(p)
+                                      if m.startswith("tamp.task.")}
+             for p in modules_of("task")}
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        for m in graph.get(start, ()):
+            if m == goal or (m not in seen and reaches(m, goal, seen | {m})):
+                return True
+        return False
+
+    circles = sorted(m for m in graph if reaches(m, m, {m}))
+    assert not circles, f"import circles through {circles}"
+
+
 @pytest.mark.parametrize("name", ["policy.py", "push_choice.py", "hand.py", "actions.py"])
 def test_the_executors_choices_are_made_without_the_simulator(name: str) -> None:
     bad = {m for m in imported_modules(PACKAGE / "executor" / name)

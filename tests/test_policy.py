@@ -26,10 +26,11 @@ from tamp.executor.policy import (
 )
 from tamp.scene import Scene, SceneObject
 from tamp.task.directions import directions
-from tamp.task.geometry import Layout, leaves_between_walls
-from tamp.task.hand import PRESHAPED, hand_hits
+from tamp.task.geometry import Layout
+from tamp.task.hand import DISC, PRESHAPED, hand_hits
 from tamp.task.methods import get_method
 from tamp.task.placement import Place, PutDownSite
+from tamp.task.walls import leaves_between_walls
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = Scene.load(ROOT / "scenes" / "default.json")
@@ -90,7 +91,7 @@ def test_directions_clear_the_walls_and_lie_apart() -> None:
     decision = round_for(scene).start().decision
     found = directions(scene, layout, decision, PolicyOptions().hand)
     assert 1 <= len(found.phis) <= PolicyOptions().max_directions
-    assert all(leaves_between_walls(scene, "t", phi) for phi in found.phis)
+    assert all(leaves_between_walls(scene, "t", phi, DISC) for phi in found.phis)
     gaps = [abs(a - b) for i, a in enumerate(found.phis) for b in found.phis[i + 1:]]
     assert all(g >= math.radians(5.0) - 1e-9 for g in gaps)
 

@@ -16,7 +16,7 @@ from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.task.geometry import Layout, is_accessible
 from tamp.task.hand import DISC, HandModel, hand_hits_along
 from tamp.task.methods import METHODS, plan
-from tamp.task.slide import free_slide, slide_table
+from tamp.task.slide import free_slide
 
 HAND = robot_hand("jaco6")
 STRAIGHT_ONLY = replace(HAND, slide=False)
@@ -71,8 +71,36 @@ def test_the_disc_never_slides() -> None:
     with pytest.raises(ValueError, match="does not slide"):
         HandModel(slide=True)
     layout = Layout.from_scene(pair_scene(), DISC)
-    assert slide_table(layout, 0).empty
+    assert layout.slide_table(0).empty
     assert all(d.slide is None for d in plan(pair_scene(), "vfh", DISC).decisions)
+
+
+def test_a_layout_computes_each_slide_table_once_and_only_when_asked(monkeypatch) -> None:
+    import tamp.task.geometry as geometry
+
+    swept: list[list[int]] = []
+    compute = geometry.compute_tables
+    monkeypatch.setattr(geometry, "compute_tables",
+                        lambda layout, objects: swept.append(list(objects))
+                        or compute(layout, objects))
+    layout = Layout.from_scene(pair_scene(), HAND)
+    assert swept == []  # nothing before it is asked for
+    table = layout.slide_table(0)
+    assert swept == [[0]] and not table.empty
+    assert layout.slide_table(0) is table
+    layout.build_slide_tables([0, 1])  # one sweep for the ones not kept yet
+    assert swept == [[0], [1]]
+    assert layout.slide_table(1) is layout.slide_table(1) and swept == [[0], [1]]
+
+
+def test_a_layout_keeps_its_scene_laid_out_for_another_hand() -> None:
+    scene = pair_scene()
+    layout = Layout.from_scene(scene, DISC)
+    assert layout.for_hand(scene, DISC) is layout
+    other = layout.for_hand(scene, HAND)
+    assert other.hand == HAND and layout.for_hand(scene, HAND) is other
+    fresh = Layout.from_scene(scene, HAND)
+    assert np.array_equal(other.window, fresh.window) and np.array_equal(other.gamma, fresh.gamma)
 
 
 def _brute_force_blockers(scene: Scene, i: int, phi: float, distance: float,
@@ -104,7 +132,7 @@ def test_the_slide_table_matches_a_brute_force_sweep_of_the_footprint() -> None:
                                            radius=0.035))
         scene = Scene(target="t", objects=tuple(objects)).validated()
         layout = Layout.from_scene(scene, HAND)
-        table = slide_table(layout, 0)
+        table = layout.slide_table(0)
         for k in range(0, len(table.slides), 7):
             slide = table.slides[k]
             table_hits = {layout.ids[j] for j in np.flatnonzero(table.blocked[k])}

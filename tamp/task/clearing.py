@@ -23,9 +23,10 @@ import numpy as np
 
 from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, points_out, wrap
-from tamp.task.geometry import Layout, leaves_between_walls
-from tamp.task.hand import PRESHAPED, HandModel, needed_backoff
-from tamp.task.slide import Slide, SlideTable, build_tables, slide_table
+from tamp.task.geometry import Layout
+from tamp.task.hand import DISC, PRESHAPED, HandModel, needed_backoff
+from tamp.task.slide import Slide, SlideTable
+from tamp.task.walls import leaves_between_walls
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
 
@@ -84,14 +85,15 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
     phis, hits, slides = [], [], []
     layout = Layout.from_scene(scene, hand) if hand.slide else None
     if layout is not None:  # one vectorised sweep for every object's table
-        build_tables(layout, [i for i, o in enumerate(scene.objects) if o.id not in straight_only])
+        layout.build_slide_tables([i for i, o in enumerate(scene.objects)
+                                   if o.id not in straight_only])
     for i, obj in enumerate(scene.objects):
         phi0 = bearing_to_base(obj.x, obj.y, scene.robot.base)
         avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
         around = phi0 + offsets
         keep = points_out(around)
         if walls:
-            keep &= leaves_between_walls(scene, obj.id, around)
+            keep &= leaves_between_walls(scene, obj.id, around, DISC)  # the object's corridor
         keep &= _outside_bands(around, avoid)
         candidates = around[keep]
         row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
@@ -100,7 +102,7 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
             row[np.arange(len(scene.objects)) != i] = hit
         ways: tuple[int, SlideTable | None, np.ndarray] = (candidates.size, None, np.zeros(0))
         if layout is not None and obj.id not in straight_only:
-            table = slide_table(layout, i)
+            table = layout.slide_table(i)
             kept = _outside_bands(table.phis, avoid)
             candidates = np.concatenate([candidates, table.phis[kept]])
             row = np.concatenate([row, table.blocked[kept].T], axis=1)

@@ -14,10 +14,11 @@ import numpy as np
 
 from tamp.scene import Scene
 from tamp.task.angles import cone_offsets, wrap
-from tamp.task.geometry import Layout, leaves_between_walls
-from tamp.task.hand import HandModel, hand_hits_along
+from tamp.task.geometry import Layout
+from tamp.task.hand import DISC, HandModel, hand_hits_along
 from tamp.task.plan import Decision
-from tamp.task.slide import Slide, slide_table
+from tamp.task.slide import Slide
+from tamp.task.walls import leaves_between_walls
 
 __all__ = ["Directions", "directions"]
 
@@ -67,7 +68,7 @@ def directions(scene: Scene, layout: Layout, decision: Decision, hand: HandModel
     free = [(math.radians(lo), math.radians(hi)) for lo, hi in decision.free_deg]
     grid_thetas = cone_offsets(cone_deg).tolist()
     grid_phis = wrap(phi0 + np.array(grid_thetas))
-    open_ = leaves_between_walls(scene, decision.object, grid_phis)
+    open_ = leaves_between_walls(scene, decision.object, grid_phis, DISC)  # the object's corridor
     keys, phis = [], []
     for theta, phi, is_open in zip(grid_thetas, grid_phis.tolist(), open_.tolist(), strict=True):
         if is_open:
@@ -114,12 +115,8 @@ def _free_slides(scene: Scene, layout: Layout, i: int, hand: HandModel
     was made for (``layout`` may be the paper's disc)."""
     if not hand.slide:
         return []
-    if layout.hand != hand:
-        key = ("layout", hand)
-        if key not in layout.cache:
-            layout.cache[key] = Layout.from_scene(scene, hand)
-        layout = layout.cache[key]
-    table = slide_table(layout, i)
+    layout = layout.for_hand(scene, hand)
+    table = layout.slide_table(i)
     if table.empty:
         return []
     out, seen = [], set()

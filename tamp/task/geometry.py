@@ -28,16 +28,17 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from tamp.scene import Scene
 from tamp.task.angles import bearing_to_base, wrap
 from tamp.task.hand import DISC, HandModel, hand_half_angles
-from tamp.task.slide import build_tables, free_slide, slide_table
+from tamp.task.slide import SlideTable, compute_tables, free_slide
+from tamp.task.walls import corridor_for, open_windows, wall_window_at
 
 #: A free interval narrower than this (rad) does not count: 1e-9 rad is 0.5 nm at 0.5 m.
 MIN_FREE_WIDTH = 1e-9
@@ -163,9 +164,10 @@ class Layout:
     corridor : ndarray, shape (N,)
         Half-width c_i of the corridor each object leaves through (m): r_i + r_s + r_g for
         the disc, the hand's strip half-width for the robot's hand.
-    cache : dict
-        Tables computed on first use for this layout (the slide-and-pull candidates of
-        :mod:`tamp.task.slide`); never part of its value.
+
+    What is computed on first use and then kept (never part of its value): the slide-and-pull
+    tables (:meth:`slide_table`, :meth:`build_slide_tables`) and the layouts of the same scene
+    for other hands (:meth:`for_hand`).
     """
 
     ids: tuple[str, ...]
@@ -184,7 +186,8 @@ class Layout:
     window: np.ndarray
     hand: HandModel = DISC
     corridor: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    cache: dict[Any, Any] = field(default_factory=dict, repr=False)
+    _slide_tables: dict[int, SlideTable] = field(default_factory=dict, init=False, repr=False)
+    _other_hands: dict[HandModel, Layout] = field(default_factory=dict, init=False, repr=False)
 
     @classmethod
     def from_scene(cls, scene: Scene, hand: HandModel = DISC) -> Layout:
@@ -195,7 +198,7 @@ class Layout:
         r_g, r_s = scene.robot.gripper_radius, scene.safety_margin
         half_angle = math.radians(hand.half_angle_deg(scene.robot.approach_half_angle_deg))
         phi0 = bearing_to_base(world_xy[:, 0], world_xy[:, 1], base_xy)
-        corridor = radius + r_s + r_g if hand.is_disc else hand.strip_half_width(radius)
+        corridor = np.asarray(corridor_for(hand, radius, r_s, r_g))
         pairs: tuple[Any, Any, Any]
         if len(radius) <= DENSE_LIMIT:
             delta = world_xy[None, :, :] - world_xy[:, None, :]
@@ -231,6 +234,33 @@ class Layout:
     def all_present(self) -> np.ndarray:
         """A fresh boolean mask with every object present."""
         return np.ones(self.n, dtype=bool)
+
+    def slide_table(self, i: int) -> SlideTable:
+        """The slide-and-pull candidates of object i (:mod:`tamp.task.slide`), computed on
+        first use and then kept; empty when the hand does not slide."""
+        table = self._slide_tables.get(i)
+        if table is None:
+            self.build_slide_tables([i])
+            table = self._slide_tables[i]
+        return table
+
+    def build_slide_tables(self, objects: Iterable[int]) -> None:
+        """Compute and keep the slide tables of ``objects`` not kept yet, in one vectorised
+        sweep per :data:`~tamp.task.slide.BATCH_LIMIT` objects (far cheaper than one at a time,
+        for a search that will need most of them; memory stays bounded)."""
+        todo = [i for i in objects if i not in self._slide_tables]
+        for i, built in zip(todo, compute_tables(self, todo), strict=True):
+            self._slide_tables[i] = built
+
+    def for_hand(self, scene: Scene, hand: HandModel) -> Layout:
+        """This layout's scene (``scene``, which must be it) laid out for ``hand``: this layout
+        when it is for ``hand``, else one made on first use and then kept."""
+        if hand == self.hand:
+            return self
+        other = self._other_hands.get(hand)
+        if other is None:
+            other = self._other_hands[hand] = Layout.from_scene(scene, hand)
+        return other
 
 
 def layout_for(scene: Scene, layout: Layout | None = None, hand: HandModel = DISC) -> Layout:
@@ -311,73 +341,12 @@ def obstacle_intervals(layout: Layout, i: int, present: np.ndarray
     return owners, beta, gamma, distance
 
 
-def _wall_window(x0: float, y0: float, c: float, width: float, phi0: float
-                 ) -> tuple[float, float]:
-    """:func:`open_windows`' wall bounds for one position, without the cone."""
-    lo, hi = open_windows(np.float64(x0), np.float64(y0), c, width, np.float64(phi0), math.inf)
-    return float(lo), float(hi)
-
-
-def open_windows(x0: ArrayLike, y0: ArrayLike, c: ArrayLike, width: float, phi0: ArrayLike,
-                 half_angle: float) -> tuple[np.ndarray, np.ndarray]:
-    """The open windows of many positions at once: the cone intersected with the wall window.
-
-    The one place of the wall rule (:func:`wall_window` explains it): the leftmost and the
-    rightmost free world directions, in (pi, 2 pi), minus the direction to the base.
-
-    Parameters
-    ----------
-    x0, y0 : array_like
-        Object centres (m).
-    c : array_like
-        Corridor half-widths (m).
-    width : float
-        Shelf interior width (m).
-    phi0 : array_like
-        World direction from each position to the robot base (rad).
-    half_angle : float
-        The cone's half-angle (rad); ``inf`` for the wall window alone.
-
-    Returns
-    -------
-    (ndarray, ndarray)
-        lo and hi of each window (approach frame of each position, rad); lo > hi when closed.
-    """
-    x0, y0, c = np.asarray(x0, dtype=float), np.asarray(y0, dtype=float), np.asarray(c)
-    phi_left = math.pi + np.minimum(np.arctan2(y0, x0 - c), math.pi / 2)
-    phi_right = 2.0 * math.pi - np.minimum(np.arctan2(y0, width - c - x0), math.pi / 2)
-    phi0 = np.mod(phi0, 2.0 * math.pi)
-    return np.maximum(-half_angle, phi_left - phi0), np.minimum(half_angle, phi_right - phi0)
-
-
 def wall_window(layout: Layout, i: int) -> tuple[float, float]:
-    """Directions (approach frame, rad) the side walls leave open for object i: [lo, hi].
-
-    The centre line of world direction phi (with sin phi < 0) meets the front plane y = 0 at
-    ``x_e = x0 - y0 cot(phi)``; it must keep ``c`` from the left wall when it heads left and from
-    the right wall when it heads right. Straight out (phi = -90 deg) is never wall-blocked, and
-    no direction with sin phi >= 0 leaves the shelf.
-    """
+    """Directions (approach frame, rad) the side walls leave open for object i: [lo, hi]
+    (:func:`tamp.task.walls.wall_window_at`, with the layout's corridor)."""
     x0, y0 = layout.world_xy[i].tolist()
-    return _wall_window(x0, y0, corridor_half_width(layout, i), layout.shelf_width,
-                        base_bearing(layout, i))
-
-
-def leaves_between_walls(scene: Scene, object_id: str, phi: np.ndarray | float,
-                         hand: HandModel = DISC) -> np.ndarray | bool:
-    """Whether object ``object_id`` pulled out along world direction(s) ``phi`` (rad) clears the
-    side walls: the rule of :func:`wall_window`, with the corridor half-width of ``hand``
-    (``c = r + r_s + r_g`` for the disc).
-
-    Returns a bool for a scalar ``phi``, a boolean array otherwise.
-    """
-    obj = scene.object(object_id)
-    c = (obj.radius + scene.safety_margin + scene.robot.gripper_radius if hand.is_disc
-         else float(hand.strip_half_width(obj.radius)))
-    lo, hi = _wall_window(obj.x, obj.y, c, scene.shelf.width, 0.0)
-    world = np.mod(np.asarray(phi, dtype=float), 2.0 * math.pi)
-    inside = (lo <= world) & (world <= hi)
-    return bool(inside) if inside.ndim == 0 else inside
+    return wall_window_at(x0, y0, corridor_half_width(layout, i), layout.shelf_width,
+                          base_bearing(layout, i))
 
 
 def trapped(layout: Layout) -> np.ndarray:
@@ -389,9 +358,9 @@ def trapped(layout: Layout) -> np.ndarray:
     closed = layout.window[:, 1] - layout.window[:, 0] <= MIN_FREE_WIDTH
     if layout.hand.slide:
         which = np.flatnonzero(closed).tolist()
-        build_tables(layout, which)  # one sweep for all of them
+        layout.build_slide_tables(which)  # one sweep for all of them
         for i in which:
-            closed[i] = slide_table(layout, i).empty
+            closed[i] = layout.slide_table(i).empty
     return closed
 
 

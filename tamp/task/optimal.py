@@ -80,7 +80,6 @@ from tamp.task.geometry import (
 from tamp.task.hand import DISC, HandModel
 from tamp.task.picks import pick
 from tamp.task.plan import Plan
-from tamp.task.slide import build_tables, slide_table
 
 logger = logging.getLogger(__name__)
 
@@ -165,7 +164,7 @@ def _slide_masks(layout: Layout, i: int) -> list[int]:
     """One bitmask of blockers per slide-and-pull candidate of object i (none without slides)."""
     if not layout.hand.slide:
         return []
-    blocked = slide_table(layout, i).blocked
+    blocked = layout.slide_table(i).blocked
     if layout.n <= 62:  # exact in int64
         masks = blocked.astype(np.int64) @ (np.int64(1) << np.arange(layout.n, dtype=np.int64))
         return sorted(set(masks.tolist()))  # identical blocker sets are one way out
@@ -260,7 +259,7 @@ class _Search:
         self.expansions = 0
         self._all_present = layout.all_present()
         if layout.hand.slide:
-            build_tables(layout, range(layout.n))  # the search reaches most objects
+            layout.build_slide_tables(range(layout.n))  # the search reaches most objects
         self._segments: dict[int, _Segments] = {}
         self._accessible: dict[tuple[int, int], bool] = {}
         self._failed: dict[tuple[int, int], int] = {}

@@ -31,9 +31,10 @@ import numpy as np
 
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.angles import bearing_to_base, wrap
-from tamp.task.geometry import Layout, free_intervals, leaves_between_walls
-from tamp.task.hand import HandModel, hand_hits_along
+from tamp.task.geometry import Layout, free_intervals
+from tamp.task.hand import DISC, HandModel, hand_hits_along
 from tamp.task.plan import Plan
+from tamp.task.walls import leaves_between_walls
 
 #: Spacing of the candidate grid (m).
 GRID_STEP = 0.02
@@ -177,7 +178,7 @@ def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
             for lo, hi in free.tolist()]
     all_thetas = np.concatenate(grid) if grid else np.zeros(0)
     all_phis = wrap(layout.phi0[i] + np.radians(all_thetas))
-    keep = leaves_between_walls(scene, object_id, all_phis)
+    keep = leaves_between_walls(scene, object_id, all_phis, DISC)  # the object's corridor
     thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None

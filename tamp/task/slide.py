@@ -27,7 +27,8 @@ The test, for the task layer's hand model (:mod:`tamp.task.hand`; lengths in met
 Candidates lie on a grid: directions :data:`DIRECTION_STEP_DEG` apart over the part of the
 cone that the walls close, and slide distances :data:`DISTANCES`. Each candidate is blocked by
 a fixed set of obstacles, so "some slide-and-pull of i is free" is a lookup over a boolean
-table computed once per object and layout (:func:`slide_table`). The task layer uses it only
+table computed once per object and layout (:func:`compute_tables`, kept by
+:meth:`tamp.task.geometry.Layout.slide_table`). The task layer uses it only
 where no straight direction is free; the 3D checks still decide every move.
 """
 
@@ -35,22 +36,20 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterable
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
 from tamp.task.angles import bearing_to_base, cone_steps, points_out, wrap
-from tamp.task.hand import hand_half_angles
+from tamp.task.hand import HandModel, hand_half_angles
+from tamp.task.walls import open_windows, wall_window_at
 
-if TYPE_CHECKING:  # geometry imports this module for its accessibility test
-    from tamp.task.geometry import Layout
+__all__ = ["BATCH_LIMIT", "DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideLayout",
+           "SlideTable", "compute_tables", "free_slide"]
 
-__all__ = ["BATCH_LIMIT", "DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideTable",
-           "build_tables", "free_slide", "slide_table"]
-
-#: Most objects whose tables :func:`build_tables` computes in one sweep.
+#: Most objects whose tables :func:`compute_tables` computes in one sweep.
 BATCH_LIMIT = 64
 #: Slide distances tried (m), shortest first.
 DISTANCES = (0.02, 0.04, 0.06, 0.08, 0.11, 0.15)
@@ -124,40 +123,52 @@ class SlideTable:
         return k if free[k] else None
 
 
+class SlideLayout(Protocol):
+    """What the slide tables read of a layout: :class:`tamp.task.geometry.Layout` (which keeps
+    its tables and imports this module; this module does not import it)."""
+
+    @property
+    def n(self) -> int: ...
+    @property
+    def world_xy(self) -> np.ndarray: ...
+    @property
+    def radius(self) -> np.ndarray: ...
+    @property
+    def base_xy(self) -> np.ndarray: ...
+    @property
+    def half_angle(self) -> float: ...
+    @property
+    def shelf_width(self) -> float: ...
+    @property
+    def phi0(self) -> np.ndarray: ...
+    @property
+    def beta(self) -> Any: ...
+    @property
+    def gamma(self) -> Any: ...
+    @property
+    def corridor(self) -> np.ndarray: ...
+    @property
+    def hand(self) -> HandModel: ...
+    def slide_table(self, i: int) -> SlideTable: ...
+
+
 def _angle_in(theta: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Whether ``theta`` lies in the open circular interval ``centre +- half`` (rad)."""
     return np.abs(wrap(theta - centre)) < half
 
 
-def slide_table(layout: Layout, i: int) -> SlideTable:
-    """The slide-and-pull candidates of object i in ``layout`` (computed once, then cached).
-
-    Parameters
-    ----------
-    layout : tamp.task.geometry.Layout
-        Its hand must allow slides (``layout.hand.slide``); otherwise the table is empty.
-    i : int
-        Index of the object.
-    """
-    table = layout.cache.get(("slide", i))
-    if table is None:
-        build_tables(layout, [i])
-        table = layout.cache[("slide", i)]
-    return table
+def compute_tables(layout: SlideLayout, objects: Sequence[int]) -> list[SlideTable]:
+    """The slide tables of ``objects`` (the layout's hand must slide, else they are empty),
+    computed in one vectorised sweep per :data:`BATCH_LIMIT` objects. Not kept: the layout
+    keeps them (:meth:`tamp.task.geometry.Layout.slide_table`)."""
+    out: list[SlideTable] = []
+    for start in range(0, len(objects), BATCH_LIMIT):
+        out += _build(layout, list(objects[start:start + BATCH_LIMIT]))
+    return out
 
 
-def build_tables(layout: Layout, objects: Iterable[int]) -> None:
-    """Compute and cache the tables of ``objects`` not cached yet, in one vectorised sweep
-    (far cheaper than one at a time, for a search that will need most of them), in batches of
-    :data:`BATCH_LIMIT` objects so memory stays bounded."""
-    todo = [i for i in objects if ("slide", i) not in layout.cache]
-    for start in range(0, len(todo), BATCH_LIMIT):
-        batch = todo[start:start + BATCH_LIMIT]
-        for i, built in zip(batch, _build(layout, batch), strict=True):
-            layout.cache[("slide", i)] = built
-
-
-def free_slide(layout: Layout, i: int, present: np.ndarray) -> tuple[float, Slide] | None:
+def free_slide(layout: SlideLayout, i: int, present: np.ndarray
+               ) -> tuple[float, Slide] | None:
     """The first free slide-and-pull of object i with the objects of ``present`` standing.
 
     Returns
@@ -166,7 +177,7 @@ def free_slide(layout: Layout, i: int, present: np.ndarray) -> tuple[float, Slid
         The slide's world direction (rad) and the slide; ``None`` when none is free (or the
         hand does not slide).
     """
-    table = slide_table(layout, i)
+    table = layout.slide_table(i)
     k = table.first_free(present)
     return None if k is None else (float(table.phis[k]), table.slides[k])
 
@@ -175,14 +186,13 @@ def _empty(n: int) -> SlideTable:
     return SlideTable(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, n), dtype=bool))
 
 
-def _candidates(layout: Layout, i: int) -> tuple[np.ndarray, np.ndarray]:
+def _candidates(layout: SlideLayout, i: int) -> tuple[np.ndarray, np.ndarray]:
     """Directions (approach frame, rad) and distances (m) of object i's candidates, in
     preference order: the cone's wall-closed directions that leave the shelf, nearest the
     direction to the base first, repeated for every distance, shortest first."""
-    from tamp.task.geometry import wall_window  # geometry imports this module
-
     phi0 = float(layout.phi0[i])
-    wall_lo, wall_hi = wall_window(layout, i)
+    x0, y0 = layout.world_xy[i].tolist()
+    wall_lo, wall_hi = wall_window_at(x0, y0, float(layout.corridor[i]), layout.shelf_width, phi0)
     # k * step in radians (not radians(k * step), a last bit apart for a 3 deg step)
     steps = cone_steps(math.degrees(layout.half_angle), DIRECTION_STEP_DEG)
     thetas = steps * math.radians(DIRECTION_STEP_DEG)
@@ -192,10 +202,8 @@ def _candidates(layout: Layout, i: int) -> tuple[np.ndarray, np.ndarray]:
             np.repeat(np.asarray(DISTANCES, dtype=float), thetas.size))
 
 
-def _build(layout: Layout, objects: list[int]) -> list[SlideTable]:
+def _build(layout: SlideLayout, objects: list[int]) -> list[SlideTable]:
     """The tables of ``objects``, computed in one sweep over all their candidates."""
-    from tamp.task.geometry import open_windows
-
     n = layout.n
     if not layout.hand.slide:
         return [_empty(n) for _ in objects]
