@@ -16,13 +16,15 @@ from tamp.executor.actions import PushAction, Stage
 from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
-from tamp.executor.push import PushPlanner
+from tamp.executor.push import PushPlanner, pusher_fingers
 from tamp.generator import GeneratorOptions, generate
+from tamp.robots.hand import pusher_sizes
+from tamp.robots.registry import get_robot
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.sim.control import Controller
 from tamp.sim.world import World
 from tamp.task.clearing import hand_clearing
-from tamp.task.push import Push, PushOptions, candidate_pushes, predict
+from tamp.task.push import JACO_PUSHER, Push, PushOptions, candidate_pushes, predict
 from tamp.task.push_search import ranked_pushes
 
 HAND = robot_hand("jaco6")
@@ -112,6 +114,19 @@ def test_bad_push_options_are_refused() -> None:
 
 
 # ------------------------------------------------------------------ the choice
+def test_the_pushers_sizes_are_the_jacos_measured_on_its_urdf_within_half_a_millimetre() -> None:
+    jaco = get_robot("jaco6")
+    measured = pusher_sizes(jaco, pusher_fingers(jaco))
+    options = PushOptions()
+    assert (options.pusher_half_width, options.palm_half_width, options.palm_setback) == (
+        JACO_PUSHER.half_width, JACO_PUSHER.palm_half_width, JACO_PUSHER.palm_setback)
+    # never narrower than the hand, never a longer setback: the prediction stays conservative
+    for taken, real in ((JACO_PUSHER.half_width, measured.half_width),
+                        (JACO_PUSHER.palm_half_width, measured.palm_half_width)):
+        assert real - 1e-9 <= taken <= real + 5e-4
+    assert measured.palm_setback - 5e-4 <= JACO_PUSHER.palm_setback <= measured.palm_setback
+
+
 def test_a_pair_with_no_order_of_straight_grasps_has_pushes_that_leave_one() -> None:
     scene = pair_scene()
     assert hand_clearing(scene, "t", hand=STRAIGHT_ONLY) is None

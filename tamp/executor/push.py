@@ -38,7 +38,7 @@ from tamp.executor.actions import ActionPlan, PlanFailure, PushAction, PushRollo
 from tamp.executor.arm import Arm
 from tamp.executor.put_down import planner_failure
 from tamp.robots.config import RobotConfig
-from tamp.robots.hand import hand_geometry
+from tamp.robots.hand import pusher_sizes
 from tamp.scene import Scene
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.control import Controller, ControlOptions
@@ -96,9 +96,8 @@ def pusher_fingers(robot: RobotConfig) -> tuple[float, ...]:
 def _thumb(robot: RobotConfig, fingers: tuple[float, ...]) -> tuple[float, float]:
     """How far the open thumb reaches from the grasp frame (m): down (along the closing
     direction, the hand rolled) and ahead (along the hand axis)."""
-    geometry = hand_geometry(robot)
-    thumb = [name for name in geometry.finger_links if name.startswith("finger_1")]
-    return geometry.extents(thumb or geometry.finger_links, fingers, 0.0)
+    sizes = pusher_sizes(robot, fingers)
+    return sizes.thumb_down, sizes.thumb_ahead
 
 
 def world_from_pusher(x: float, y: float, z: float, phi: float) -> np.ndarray:

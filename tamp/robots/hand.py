@@ -53,8 +53,8 @@ from tamp.robots.config import FingerFit, RobotConfig
 from tamp.task.hand import HandModel
 
 __all__ = ["COLLISION_MARGIN", "FingerOpening", "HandFootprintAt", "HandGeometry",
-           "fingertip_points", "fitted_opening", "footprint", "hand_geometry", "hand_model",
-           "table_radii", "widest_fit_radius"]
+           "PusherSizes", "fingertip_points", "fitted_opening", "footprint", "hand_geometry",
+           "hand_model", "pusher_sizes", "table_radii", "widest_fit_radius"]
 
 _log = logging.getLogger(__name__)
 
@@ -634,6 +634,53 @@ def footprint(robot: RobotConfig, positions: ArrayLike,
                                                        robot.finger_closed, margin)
     palm_half_width, _ = geometry.extents(geometry.palm_links, positions, margin)
     return HandFootprintAt(half_width, reach, closed_half_width, closed_reach, palm_half_width)
+
+
+@dataclass(frozen=True)
+class PusherSizes:
+    """The pusher's sizes (m): the hand rolled a quarter turn about its axis, the first finger
+    (the thumb) open and pointing down, the others closed (:mod:`tamp.executor.push`).
+
+    Attributes
+    ----------
+    thumb_down, thumb_ahead : float
+        How far the thumb reaches from the grasp frame, no margin: down (along the closing
+        direction) and ahead (along the hand axis).
+    half_width : float
+        The thumb's extent to its wider side, sideways of the hand axis, margin included.
+    palm_half_width : float
+        The hand body's extent from the hand axis, either way it is rolled, margin included.
+    palm_setback : float
+        How far the hand body's front, grown by the margin, stays behind the thumb's tip.
+    """
+
+    thumb_down: float
+    thumb_ahead: float
+    half_width: float
+    palm_half_width: float
+    palm_setback: float
+
+
+def pusher_sizes(robot: RobotConfig, fingers: ArrayLike,
+                 margin: float = COLLISION_MARGIN) -> PusherSizes:
+    """The pusher's sizes with the fingers at ``fingers``, measured on the URDF.
+
+    The task layer's push prediction carries the JACO's as plain numbers
+    (:class:`tamp.task.push.PushOptions`); a test holds them against these.
+    """
+    geometry = hand_geometry(robot)
+    thumb = [name for name in geometry.finger_links if name.startswith("finger_1")]
+    thumb = thumb or list(geometry.finger_links)
+    down, ahead = geometry.extents(thumb, fingers, 0.0)
+    sideways = geometry.cylinder_axis  # horizontal once the hand is rolled, thumb down
+    placed = geometry.shapes(thumb, fingers)
+    half_width = max(s.extent(g, d, margin) for s, g in placed for d in (sideways, -sideways))
+    palm = geometry.shapes(geometry.palm_links, fingers)
+    palm_half_width = max(s.extent(g, d, margin) for s, g in palm
+                          for d in (sideways, -sideways, geometry.closing, -geometry.closing))
+    palm_front = max(s.extent(g, geometry.hand_axis, margin) for s, g in palm)
+    return PusherSizes(down, ahead, float(half_width), float(palm_half_width),
+                       float(ahead - palm_front))
 
 
 def fingertip_points(robot: RobotConfig, positions: ArrayLike

@@ -38,7 +38,34 @@ import numpy as np
 from tamp.scene import Scene, SceneObject
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, wrap
 
-__all__ = ["Push", "PushOptions", "candidate_pushes", "predict"]
+__all__ = ["JACO_PUSHER", "Push", "PushOptions", "Pusher", "candidate_pushes", "predict"]
+
+
+@dataclass(frozen=True)
+class Pusher:
+    """The pusher's sizes where it meets the objects (m, the collision margin included).
+
+    Attributes
+    ----------
+    half_width : float
+        The finger held open and pointing down, to its wider side of the hand axis.
+    palm_half_width : float
+        The hand body behind the finger, from the hand axis.
+    palm_setback : float
+        How far the hand body's front stays behind the finger's tip along the push.
+    """
+
+    half_width: float
+    palm_half_width: float
+    palm_setback: float
+
+
+#: The JACO's pusher, the source of :class:`PushOptions`' defaults: its thumb 15.8 mm to its
+#: wider side plus the 3 mm margin (18.8 mm, rounded up), its palm 50.1 mm plus 3 mm, the palm's
+#: front 58.2 mm behind the thumb's tip less the margin (55.2 mm, rounded down). Measured on the
+#: URDF by :func:`tamp.robots.hand.pusher_sizes`, which a test holds these within 0.5 mm of,
+#: never narrower nor with a longer setback.
+JACO_PUSHER = Pusher(half_width=0.019, palm_half_width=0.0531, palm_setback=0.055)
 
 
 @dataclass(frozen=True)
@@ -49,13 +76,13 @@ class PushOptions:
     ----------
     pusher_half_width : float
         Half-width of the pusher where it meets the objects, the collision margin included:
-        one finger held open and pointing down, its tip just above the floor (the JACO's
-        thumb: 15.8 mm to its wider side, plus 3 mm).
+        one finger held open and pointing down, its tip just above the floor (default the
+        JACO's, :data:`JACO_PUSHER`).
     palm_half_width : float
-        Half-width of the hand body behind the finger (the JACO's palm: 50.1 mm, plus 3 mm).
+        Half-width of the hand body behind the finger (:data:`JACO_PUSHER`).
     palm_setback : float
-        How far the hand body's front stays behind the finger's tip along the push (the
-        JACO: 58.2 mm, less the margin): the body passes no nearer the pushed object, so the
+        How far the hand body's front stays behind the finger's tip along the push
+        (:data:`JACO_PUSHER`): the body passes no nearer the pushed object, so the
         neighbours beside it are safe from the body for pushes shorter than that.
     palm_clearance_height : float
         Where an object stands in the hand body's strip, the hand is carried over the objects
@@ -81,9 +108,9 @@ class PushOptions:
         must open.
     """
 
-    pusher_half_width: float = 0.019
-    palm_half_width: float = 0.0531
-    palm_setback: float = 0.055
+    pusher_half_width: float = JACO_PUSHER.half_width
+    palm_half_width: float = JACO_PUSHER.palm_half_width
+    palm_setback: float = JACO_PUSHER.palm_setback
     palm_clearance_height: float = 0.125
     distances: tuple[float, ...] = (0.03, 0.045, 0.06, 0.09)
     direction_step_deg: float = 10.0
