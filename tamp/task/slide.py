@@ -2,7 +2,7 @@
 
 A straight pull-out along world direction phi is closed by a side wall when the corridor's
 centre line leaves the front plane closer than its half-width c to the wall
-(:func:`tamp.task.geometry.wall_window`). Two touching objects often part only along such a
+(:func:`tamp.task.walls.wall_window_at`). Two touching objects often part only along such a
 slanted direction. A *slide-and-pull* of object i along phi, by ``distance`` s, to the exit
 direction ``exit_phi`` is three moves of the held object:
 
