@@ -30,9 +30,11 @@ from enum import StrEnum
 import numpy as np
 
 from tamp.scene import Scene, SceneError, SceneObject
-from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
-from tamp.task.hand import HandModel, hand_hits_along
+from tamp.task.angles import bearing_to_base, wrap
+from tamp.task.geometry import Layout, free_intervals
+from tamp.task.hand import DISC, HandModel, hand_hits_along
 from tamp.task.plan import Plan
+from tamp.task.walls import leaves_between_walls
 
 #: Spacing of the candidate grid (m).
 GRID_STEP = 0.02
@@ -81,7 +83,7 @@ class PutDownSite:
     def staging_slot(cls, slot: tuple[float, float], base_xy: tuple[float, float]
                      ) -> PutDownSite:
         """A staging slot, the hand coming from the robot base's side."""
-        return cls(slot[0], slot[1], math.atan2(base_xy[1] - slot[1], base_xy[0] - slot[0]))
+        return cls(slot[0], slot[1], bearing_to_base(slot[0], slot[1], base_xy))
 
 
 def shelf_spots(scene: Scene, object_id: str, method: Callable[[Scene], Plan], *,
@@ -176,7 +178,7 @@ def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
             for lo, hi in free.tolist()]
     all_thetas = np.concatenate(grid) if grid else np.zeros(0)
     all_phis = wrap(layout.phi0[i] + np.radians(all_thetas))
-    keep = leaves_between_walls(scene, object_id, all_phis)
+    keep = leaves_between_walls(scene, object_id, all_phis, DISC)  # the object's corridor
     thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None
