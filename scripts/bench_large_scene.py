@@ -4,7 +4,7 @@ Writes a scene of N cylinders (default 10,000) on a jittered grid in a square sh
 for 10,000: one 3 cm object per 8 cm cell), then measures, each in a fresh Python process so
 that peaks do not mix:
 
-- ``load``: ``Scene.load`` (read, parse, validate, overlap check);
+- ``load``: ``load_scene`` (read, parse, validate, overlap check);
 - ``load + plan vfh``: the same, then ``plan(scene, "vfh")``.
 
 Peak memory is the process's peak resident set (``ru_maxrss``), and beside it the increase
@@ -32,10 +32,11 @@ import numpy as np
 _MEASURE = """
 import json, resource, sys, time
 from tamp.scene import Scene
+from tamp.scenario import load_scene
 from tamp.task.methods import plan
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 t0 = time.perf_counter()
-scene = Scene.load(sys.argv[1])
+scene = load_scene(sys.argv[1])
 load_s = time.perf_counter() - t0
 plan_s = None
 if sys.argv[2] == "plan":

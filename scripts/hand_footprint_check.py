@@ -40,6 +40,7 @@ import numpy as np
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses
 from tamp.robots import get_robot
 from tamp.robots.hand import fitted_opening, hand_model
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn
 from tamp.sim.ik import solve_ik, solve_ik_path
@@ -101,7 +102,7 @@ class Rig:
 
 def make_rig(radius: float, phi: float, seed: int = 0) -> Rig:
     """Solve the arm for a lone object of ``radius`` pulled out along ``phi`` (rad)."""
-    base = Scene.load(ROOT / "scenes" / "default.json")
+    base = load_scene(ROOT / "scenes" / "default.json")
     objects = (SceneObject("t", *TARGET_XY, radius, 0.12),
                *(SceneObject(f"n{k}", *_PARKED[k], r, 0.12)
                  for k, r in enumerate(NEIGHBOUR_RADII)))

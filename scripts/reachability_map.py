@@ -48,6 +48,7 @@ from tamp.motion.grasps import GraspOptions, grasp_poses
 from tamp.paths import DEFAULT_SCENE
 from tamp.robots import get_robot
 from tamp.robots.hand import fingertip_points, fitted_opening
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import IKOptions, solve_ik
 from tamp.sim.world import DEFAULT_MOUNT, RobotMount, StagingArea, World
@@ -190,7 +191,7 @@ def run_map(cases: list[Case], *, base: Scene | None = None, mount: RobotMount =
             staging: StagingArea | None = None, seed: int = SEED,
             options: IKOptions | None = None) -> MapResult:
     """Solve every case with the pick's grasp (:func:`closable_grasp`); return the misses."""
-    base = base if base is not None else Scene.load(DEFAULT_SCENE)
+    base = base if base is not None else load_scene(DEFAULT_SCENE)
     settings = MotionSettings() if options is None else MotionSettings(ik=options)
     hand = robot_hand(base.robot.model)
     start = time.perf_counter()
@@ -241,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.staging:
         cx, cy, sx, sy, top = args.staging
         staging = StagingArea(centre=(cx, cy), size=(sx, sy), top_z=top)
-    cases = map_cases(Scene.load(DEFAULT_SCENE))[args.offset::args.stride]
+    cases = map_cases(load_scene(DEFAULT_SCENE))[args.offset::args.stride]
     if args.search_heights:
         yaws = args.search_yaws or [args.mount_yaw]
         print(f"every {args.stride}th case from {args.offset}; back-left: x < {BACK_LEFT[0]} m, "
@@ -264,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
           f"back-left corner {result.back_left_cases} grasps, {result.back_left_rate:.2%}; "
           f"median {result.median_ms:.1f} ms per grasp, {result.seconds:.0f} s in all")
     print("misses by first failing pose:", _summary(result))
-    base = Scene.load(DEFAULT_SCENE)
+    base = load_scene(DEFAULT_SCENE)
     walled = sum(beyond_stop_short(m.case, base) for m in result.misses)
     print(f"misses whose fingertips the back wall stops beyond the "
           f"{1e3 * GraspOptions().max_backoff:.0f} mm stop-short: {walled}")

@@ -30,7 +30,8 @@ from tamp.executor.put_down import plan_put_down
 from tamp.motion.grasps import grasp_poses
 from tamp.motion.ompl_adapter import seed_ompl
 from tamp.paths import DEFAULT_SCENE
-from tamp.scene import Scene, SceneObject
+from tamp.scenario import load_scene
+from tamp.scene import SceneObject
 from tamp.sim.world import StagingArea, World
 from tamp.task.placement import PutDownSite
 
@@ -43,7 +44,7 @@ SEED = 2024
 def probe(staging: StagingArea, slots: list[tuple[float, float]], yaws_deg: list[float],
           seed: int = SEED) -> list[tuple[tuple[float, float], list[str]]]:
     """Per slot, the outcome of each grasp's put-down: ``"ok"`` or the failure's detail."""
-    base = Scene.load(DEFAULT_SCENE)
+    base = load_scene(DEFAULT_SCENE)
     scene = replace(base, objects=(SceneObject(OBJECT, 0.30, 0.25, RADIUS, HEIGHT),),
                     target=OBJECT, name="staging-reachability")
     seed_ompl(seed + 1)
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         staging = StagingArea(centre=(cx, cy), size=(abs(x1 - x0) + 0.1, abs(y1 - y0) + 0.1))
     else:
         staging = StagingArea.for_objects(args.n)
-        slots = list(staging.slots(Scene.load(DEFAULT_SCENE).robot.base))
+        slots = list(staging.slots(load_scene(DEFAULT_SCENE).robot.base))
     t0 = time.perf_counter()
     rows = probe(staging, slots, args.yaws, args.seed)
     reached = 0

@@ -26,6 +26,7 @@ from click.core import ParameterSource
 from tamp.executor.hand import EPISODE_HAND
 from tamp.outputs import FIGURE_FORMATS, check_file, check_folder
 from tamp.paths import DEFAULT_SCENE
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneError
 from tamp.task.methods import METHODS, plan
 
@@ -217,7 +218,7 @@ def plan_cmd(scenes: tuple[Path, ...], method: str, hand: str, as_json: bool) ->
     bad_input = crashed = 0
     for path in scenes:
         try:
-            scene = Scene.load(path)
+            scene = load_scene(path)
             result = plan(scene, method, hand=_hand(hand, scene))
         except SceneError as exc:
             click.echo(f"tamp: {' '.join(str(exc).split())}", err=True)  # one line, always
@@ -276,7 +277,7 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)
-    scene = Scene.load(scene_path)
+    scene = load_scene(scene_path)
     model = _hand(hand, scene)
     result = plan(scene, method, hand=model)
     pushes = []
@@ -482,7 +483,7 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int
     for name in ("plan.png", "episode.gif"):
         check_file(out_dir / name, "--out")
     recorder = _recorder(out_dir / "episode.gif", size)
-    scene = Scene.load(DEFAULT_SCENE)
+    scene = load_scene(DEFAULT_SCENE)
     figure = out_dir / "plan.png"
     model = _hand(hand, scene)
     draw_plan(scene, plan(scene, method, hand=model), figure,

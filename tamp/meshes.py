@@ -13,14 +13,11 @@ from __future__ import annotations
 import logging
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tamp import limits
-
-if TYPE_CHECKING:
-    from tamp.scene import Scene, SceneObject
+from tamp.scene import Scene, SceneError, SceneObject
 
 _log = logging.getLogger(__name__)
 
@@ -51,8 +48,6 @@ def load_mesh(path: Path, where: str) -> tuple[np.ndarray, np.ndarray]:
     tamp.scene.SceneError
         One line naming ``where`` and the file.
     """
-    from tamp.scene import SceneError
-
     def refuse(why: str) -> SceneError:
         return SceneError(f"{where}: mesh {path}: {why}")
 
@@ -94,8 +89,6 @@ def check_meshes(scene: Scene, objects: Iterable[SceneObject] | None = None) -> 
         A mesh is unreadable, degenerate, wider than its object's ``radius`` or taller than
         the shelf.
     """
-    from tamp.scene import SceneError
-
     loaded: dict[Path, tuple[float, float]] = {}
     for o in scene.objects if objects is None else objects:
         path = scene.mesh_path(o)
@@ -114,3 +107,15 @@ def check_meshes(scene: Scene, objects: Iterable[SceneObject] | None = None) -> 
             raise SceneError(f"{where}: mesh {path} is {tall:.3f} m tall, above the shelf "
                              f"ceiling ({scene.shelf.height} m)")
     _log.debug("checked %d mesh files", len(loaded))
+
+
+def mesh_footprint_radius(mesh_path: str | Path) -> float:
+    """Circumscribed radius (m) of a mesh's footprint about its own z axis.
+
+    Parameters
+    ----------
+    mesh_path : str or Path
+        Any file trimesh can read, in metres, with the object's axis along z.
+    """
+    vertices, _ = load_mesh(Path(mesh_path), "mesh")
+    return float(np.max(np.hypot(vertices[:, 0], vertices[:, 1])))

@@ -49,12 +49,13 @@ from typing import Any
 import numpy as np
 
 from tamp import limits
+from tamp.meshes import check_meshes
+from tamp.outputs import write_text
 from tamp.scene import (
     OVERLAP_TOLERANCE,
     Scene,
     SceneError,
     SceneObject,
-    finish_loading,
     parse_object,
     read_scene_json,
     shown,
@@ -140,8 +141,6 @@ class Scenario:
         return {"scene": self.scene.to_dict(), "events": [e.to_dict() for e in self.events]}
 
     def save(self, path: str | Path) -> None:
-        from tamp.outputs import write_text
-
         write_text(Path(path), json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
@@ -169,13 +168,35 @@ class Scenario:
             else:
                 scenario = cls(scene=Scene.from_dict(data))
             scene = finish_loading(scenario.scene, path)
-            from tamp.meshes import check_meshes
-
             check_meshes(scene, [e.new_object for e in scenario.events
                                  if e.new_object is not None])
             return replace(scenario, scene=scene)
         except SceneError as exc:
             raise SceneError(f"{path}: {exc}") from None
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file; raise :class:`~tamp.scene.SceneError` naming the file.
+
+    A scenario file loads as its scene, with its events validated too (:meth:`Scenario.load`).
+    Mesh files are checked (:func:`tamp.meshes.check_meshes`), relative paths resolved from the
+    file's folder.
+    """
+    path = Path(path)
+    data = read_scene_json(path)
+    if isinstance(data, Mapping) and "scene" in data:  # a scenario file: a scene plus events
+        return Scenario.load(path).scene
+    try:
+        return finish_loading(Scene.from_dict(data), path)
+    except SceneError as exc:
+        raise SceneError(f"{path}: {exc}") from None
+
+
+def finish_loading(scene: Scene, path: Path) -> Scene:
+    """``scene`` as loaded from ``path``: its source folder set and its meshes checked."""
+    scene = replace(scene, source_dir=path.resolve().parent)
+    check_meshes(scene)
+    return scene
 
 
 def events_not_fired(scenario: Scenario, applied: Sequence[str]) -> tuple[Event, ...]:

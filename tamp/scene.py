@@ -23,6 +23,7 @@ import numpy as np
 
 from tamp import limits
 from tamp.jsonfile import JsonInputError, parse_json, read_json
+from tamp.outputs import write_text
 from tamp.overlaps import worst_overlap
 
 SHAPES = ("cylinder", "box", "mesh")
@@ -93,7 +94,8 @@ class SceneObject:
         Height (m).
     shape : str
         ``cylinder``, ``box`` (with ``half_extents`` and ``yaw_deg``) or ``mesh`` (``mesh``
-        file path; ``radius`` may then be computed from it with :func:`mesh_footprint_radius`).
+        file path; ``radius`` may then be computed from it with
+        :func:`tamp.meshes.mesh_footprint_radius`).
     half_extents : tuple[float, float, float] | None
         Box half sizes along its own x, y, z (m).
     yaw_deg : float
@@ -121,8 +123,8 @@ class SceneObject:
 class Scene:
     """A shelf, a robot and the objects; the one input of every planner.
 
-    Construct it with :meth:`load`, :meth:`from_json` or :meth:`from_dict` (which validate), or
-    directly followed by :meth:`validated`.
+    Construct it with :func:`tamp.scenario.load_scene` (from a file), :meth:`from_json` or
+    :meth:`from_dict` (which validate), or directly followed by :meth:`validated`.
     """
 
     target: str
@@ -205,8 +207,6 @@ class Scene:
 
     def save(self, path: str | Path) -> None:
         """Write the canonical JSON, whole or not at all (:func:`tamp.outputs.write_text`)."""
-        from tamp.outputs import write_text
-
         write_text(Path(path), self.to_json())
 
     @classmethod
@@ -222,25 +222,6 @@ class Scene:
             raise SceneError(str(exc)) from None
         return cls.from_dict(data)
 
-    @classmethod
-    def load(cls, path: str | Path) -> Scene:
-        """Read and validate a scene file; raise :class:`SceneError` naming the file.
-
-        A scenario file loads as its scene, with its events validated too
-        (:meth:`tamp.scenario.Scenario.load`). Mesh files are checked
-        (:func:`tamp.meshes.check_meshes`), relative paths resolved from the file's folder.
-        """
-        path = Path(path)
-        data = read_scene_json(path)
-        if isinstance(data, Mapping) and "scene" in data:
-            from tamp.scenario import Scenario  # a scenario file holds a scene plus events
-
-            return Scenario.load(path).scene
-        try:
-            return finish_loading(cls.from_dict(data), path)
-        except SceneError as exc:
-            raise SceneError(f"{path}: {exc}") from None
-
 
 def read_scene_json(path: Path) -> Any:
     """The parsed JSON of a scene or scenario file; :class:`SceneError` naming the file."""
@@ -248,15 +229,6 @@ def read_scene_json(path: Path) -> Any:
         return read_json(path)
     except JsonInputError as exc:
         raise SceneError(str(exc)) from None
-
-
-def finish_loading(scene: Scene, path: Path) -> Scene:
-    """``scene`` as loaded from ``path``: its source folder set and its meshes checked."""
-    from tamp.meshes import check_meshes
-
-    scene = replace(scene, source_dir=path.resolve().parent)
-    check_meshes(scene)
-    return scene
 
 
 # ---------------------------------------------------------------- parsing
@@ -478,17 +450,3 @@ def _check_overlaps(objects: tuple[SceneObject, ...]) -> None:
         a, b, depth = found
         raise SceneError(f"objects {objects[a].id!r} and {objects[b].id!r} overlap by "
                          f"{depth * 1000:.1f} mm")
-
-
-def mesh_footprint_radius(mesh_path: str | Path) -> float:
-    """Circumscribed radius (m) of a mesh's footprint about its own z axis.
-
-    Parameters
-    ----------
-    mesh_path : str or Path
-        Any file trimesh can read, in metres, with the object's axis along z.
-    """
-    from tamp.meshes import load_mesh
-
-    vertices, _ = load_mesh(Path(mesh_path), "mesh")
-    return float(np.max(np.hypot(vertices[:, 0], vertices[:, 1])))

@@ -177,7 +177,7 @@ def bench_scenes(scene_dir: Path, out: Path, *extra: str):
 
 def test_scenes_runs_every_method_on_every_scene_file_in_name_order(scene_dir: Path,
                                                                      tmp_path: Path) -> None:
-    from tamp.scene import Scene
+    from tamp.scenario import load_scene
     from tamp.task.methods import plan
 
     out = tmp_path / "out"
@@ -188,7 +188,7 @@ def test_scenes_runs_every_method_on_every_scene_file_in_name_order(scene_dir: P
     assert [r["scene"] for r in records[::2 * len(METHODS)]] == ["shelf-a", "shelf-b", "shelf-c"]
     assert len({r["key"] for r in records}) == len(records)
     for r in records:
-        scene = Scene.load(scene_dir / f"{r['scene']}.json")
+        scene = load_scene(scene_dir / f"{r['scene']}.json")
         assert r["n"] == len(scene.objects) and r["seed"] in (0, 1)
         expected = plan(scene, r["method"]).relocations
         assert r["relocations"] == (None if expected is None else len(expected))

@@ -13,7 +13,8 @@ from tamp.core.contact import Contact
 from tamp.core.grasp import HeldObject
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import grasp_poses
-from tamp.scene import Scene, SceneObject
+from tamp.scenario import load_scene
+from tamp.scene import SceneObject
 from tamp.sim.collision import (
     DEFAULT_MARGIN,
     make_collision_fn,
@@ -22,7 +23,7 @@ from tamp.sim.collision import (
 from tamp.sim.ik import solve_ik
 from tamp.sim.world import World
 
-SCENE = Scene.load(os.path.join(os.path.dirname(__file__), "..", "scenes", "default.json"))
+SCENE = load_scene(os.path.join(os.path.dirname(__file__), "..", "scenes", "default.json"))
 LONE = replace(SCENE, objects=(SceneObject("t", 0.30, 0.35, 0.0375, 0.12),), target="t")
 AGREEMENT_SAMPLES = 2000
 AGREEMENT_SEED = 7

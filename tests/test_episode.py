@@ -17,7 +17,7 @@ import pytest
 
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.generator import GeneratorOptions, generate
-from tamp.scenario import Scenario
+from tamp.scenario import Scenario, load_scene
 from tamp.scene import Scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,7 +25,7 @@ KINEMATIC = EpisodeOptions(physics=False)
 
 
 def single() -> Scene:
-    return Scene.load(ROOT / "scenes" / "single.json")
+    return load_scene(ROOT / "scenes" / "single.json")
 
 
 def small_scene() -> Scene:
@@ -74,7 +74,7 @@ def test_a_shelf_out_of_the_arms_reach_ends_unsuccessfully_with_a_reason() -> No
 
 
 def test_a_target_the_walls_trap_is_reported_infeasible_without_moving() -> None:
-    result = run_episode(Scene.load(ROOT / "scenes" / "trapped-by-walls.json"), KINEMATIC)
+    result = run_episode(load_scene(ROOT / "scenes" / "trapped-by-walls.json"), KINEMATIC)
     assert not result.success
     assert result.failure_reason.startswith("task_infeasible")
 

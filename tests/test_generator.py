@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tamp.generator import GeneratorOptions, blocked_objects, generate
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneError
 from tamp.task.geometry import Layout, is_accessible
 from tamp.task.sweep import min_blockers
@@ -145,7 +146,7 @@ def test_blocked_target_is_drawn_among_all_blocked_objects() -> None:
 
 
 def test_blocked_objects_excludes_wall_trapped_ones() -> None:
-    scene = Scene.load(SCENES_DIR / "trapped-by-walls.json")
+    scene = load_scene(SCENES_DIR / "trapped-by-walls.json")
     layout = Layout.from_scene(scene)
     assert not any(is_accessible(layout, i, layout.all_present()) for i in range(layout.n))
     assert blocked_objects(scene) == ()

@@ -17,7 +17,8 @@ from tamp.motion.grasps import (
     grasp_poses,
     world_from_grasp_frame,
 )
-from tamp.scene import Scene, SceneObject
+from tamp.scenario import load_scene
+from tamp.scene import SceneObject
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.ik import IKOptions, pose_error, solve_grasp_ik, solve_ik, solve_ik_path
 from tamp.sim.world import DEFAULT_MOUNT, StagingArea, World
@@ -25,7 +26,7 @@ from tamp.task.geometry import leaves_between_walls
 from tamp.task.hand import SEARCH_CONE_DEG
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = Scene.load(ROOT / "scenes" / "default.json")
+SCENE = load_scene(ROOT / "scenes" / "default.json")
 LONE = replace(SCENE, objects=(SceneObject("t", 0.30, 0.30, 0.0375, 0.12),), target="t")
 #: every k-th case of the full map (8005 cases) runs in CI; the script runs them all
 MAP_STRIDE = 13

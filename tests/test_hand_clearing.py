@@ -15,6 +15,7 @@ from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
 from tamp.task.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
@@ -22,7 +23,7 @@ from tamp.task.geometry import leaves_between_walls, wrap
 from tamp.task.hand import PRESHAPED, grasp_backoff, hand_hits, needed_backoff
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = Scene.load(ROOT / "scenes" / "default.json")
+SCENE = load_scene(ROOT / "scenes" / "default.json")
 STRAIGHT_OUT = -math.pi / 2  # pulled out towards the front, -y
 R = 0.0375
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tamp.generator import GeneratorOptions, generate
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, obstacle_intervals
 from tamp.task.hand import DISC, HandModel, blocked_half_angle
@@ -26,7 +27,7 @@ R = 0.0375
 
 
 def scene_of(*objects: tuple[str, float, float], target: str = "t") -> Scene:
-    base = Scene.load(ROOT / "scenes" / "default.json")
+    base = load_scene(ROOT / "scenes" / "default.json")
     return replace(base, objects=tuple(SceneObject(i, x, y, R, 0.12) for i, x, y in objects),
                    target=target)
 

@@ -242,7 +242,7 @@ def test_meshes_resolve_from_the_scene_files_folder_not_the_working_one(tmp_path
                                                                        monkeypatch) -> None:
     import trimesh
 
-    from tamp.scene import Scene
+    from tamp.scenario import load_scene
     from tamp.sim.world import World
 
     folder = tmp_path / "scenes"
@@ -254,5 +254,5 @@ def test_meshes_resolve_from_the_scene_files_folder_not_the_working_one(tmp_path
     monkeypatch.chdir(elsewhere)
     result = CliRunner().invoke(main, ["plan", str(path)])
     assert result.exit_code == 0, result.output
-    with World.build(Scene.load(path)) as world:  # no scene_dir given: the file's folder
+    with World.build(load_scene(path)) as world:  # no scene_dir given: the file's folder
         assert "o0" in world.object_ids

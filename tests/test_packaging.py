@@ -29,9 +29,10 @@ import tamp
 from tamp.paths import DEFAULT_SCENE
 from tamp.robots import available_robots, get_robot
 from tamp.scene import Scene
+from tamp.scenario import load_scene
 
 print(json.dumps({"package": tamp.__file__, "scene": str(DEFAULT_SCENE),
-                  "scene_name": Scene.load(DEFAULT_SCENE).name,
+                  "scene_name": load_scene(DEFAULT_SCENE).name,
                   "robots": list(available_robots()),
                   "urdf": str(get_robot("jaco6").urdf_path)}))
 """

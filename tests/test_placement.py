@@ -13,6 +13,7 @@ from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
 from tamp.executor.policy import PolicyOptions
 from tamp.generator import GeneratorOptions, generate
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, in_intervals, wrap
 from tamp.task.hand import hand_hits
@@ -27,7 +28,7 @@ HAND = robot_hand("jaco6")
 
 
 def default_scene() -> Scene:
-    return Scene.load(ROOT / "scenes" / "default.json")
+    return load_scene(ROOT / "scenes" / "default.json")
 
 
 @pytest.mark.parametrize("seed", range(6))

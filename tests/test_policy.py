@@ -24,6 +24,7 @@ from tamp.executor.policy import (
     PolicyOptions,
     RoundPolicy,
 )
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.task.directions import directions
 from tamp.task.geometry import Layout, leaves_between_walls
@@ -32,7 +33,7 @@ from tamp.task.methods import get_method
 from tamp.task.placement import Place, PutDownSite
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = Scene.load(ROOT / "scenes" / "default.json")
+SCENE = load_scene(ROOT / "scenes" / "default.json")
 R = 0.0375
 SLOTS = ((0.10, -0.80), (0.20, -0.80))
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tamp.scenario import Scenario
+from tamp.scenario import Scenario, load_scene
 from tamp.scene import Scene, SceneError
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "scenes" / "scenarios").glob("*.json"))
@@ -121,7 +121,7 @@ def test_an_episode_skips_a_due_event_the_world_no_longer_allows_and_says_it_did
     from tamp.executor.episode import EpisodeOptions, run_episode
     from tamp.scenario import events_not_fired
 
-    scene = Scene.load(SCENARIOS[0].parents[1] / "default.json")
+    scene = load_scene(SCENARIOS[0].parents[1] / "default.json")
     stays = next(o for o in reversed(scene.objects) if o.id != scene.target)
     # o99 would appear right where `stays` stands once the first pick is done
     appear = {"at_time_s": 1.0, "appear": {"id": "o99", "x": stays.x, "y": stays.y,

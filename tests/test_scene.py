@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tamp.generator import GeneratorOptions, generate
+from tamp.scenario import load_scene
 from tamp.scene import DEFAULT_OBJECT_HEIGHT, RobotSpec, Scene, SceneError, SceneObject, Shelf
 from tamp.task.geometry import Layout, free_intervals, is_accessible
 from tamp.task.sweep import min_blockers
@@ -62,7 +63,7 @@ def test_canonical_json_survives_load_and_save_byte_for_byte(path: Path) -> None
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_scene_to_json_to_scene_is_identity(path: Path) -> None:
-    scene = Scene.load(path)
+    scene = load_scene(path)
     assert Scene.from_json(scene.to_json()) == scene
     assert Scene.from_json(scene.to_json(indent=None)) == scene
 
@@ -75,13 +76,13 @@ def test_generated_scene_round_trips_with_full_float_precision() -> None:
 
 
 def test_save_then_load_is_identity(tmp_path: Path) -> None:
-    scene = Scene.load(SCENES_DIR / "box-and-cylinders.json")
+    scene = load_scene(SCENES_DIR / "box-and-cylinders.json")
     scene.save(tmp_path / "copy.json")
-    assert Scene.load(tmp_path / "copy.json") == scene
+    assert load_scene(tmp_path / "copy.json") == scene
 
 
 def test_box_yaw_and_half_extents_round_trip() -> None:
-    scene = Scene.load(SCENES_DIR / "box-and-cylinders.json")
+    scene = load_scene(SCENES_DIR / "box-and-cylinders.json")
     box = scene.object("box")
     assert box.half_extents is not None and box.yaw_deg != 0.0
     assert Scene.from_dict(scene.to_dict()).object("box") == box
@@ -90,7 +91,7 @@ def test_box_yaw_and_half_extents_round_trip() -> None:
 def test_scenario_file_loads_its_scene(tmp_path: Path) -> None:
     path = tmp_path / "scenario.json"
     path.write_text(json.dumps({"scene": minimal(), "events": []}))
-    assert Scene.load(path) == Scene.from_dict(minimal())
+    assert load_scene(path) == Scene.from_dict(minimal())
 
 
 # --------------------------------------------------------------- defaults
@@ -132,12 +133,12 @@ def test_malformed_json_file_names_the_file(tmp_path: Path) -> None:
     path = tmp_path / "broken.json"
     path.write_text("{not json")
     with pytest.raises(SceneError, match=r"broken\.json: malformed JSON"):
-        Scene.load(path)
+        load_scene(path)
 
 
 def test_missing_file_is_reported() -> None:
     with pytest.raises(SceneError, match="cannot read"):
-        Scene.load(SCENES_DIR / "no-such-scene.json")
+        load_scene(SCENES_DIR / "no-such-scene.json")
 
 
 def test_invalid_scene_file_message_names_the_file(tmp_path: Path) -> None:
@@ -146,7 +147,7 @@ def test_invalid_scene_file_message_names_the_file(tmp_path: Path) -> None:
     data["target"] = "ghost"
     path.write_text(json.dumps(data))
     with pytest.raises(SceneError, match=r"bad\.json: unknown target 'ghost'"):
-        Scene.load(path)
+        load_scene(path)
 
 
 @pytest.mark.parametrize("key", ["target", "objects", "robot", "safety_margin"])
@@ -394,7 +395,7 @@ def test_a_box_radius_below_its_footprint_corner_is_rejected() -> None:
 
 # ------------------------------------------- bundled scenes keep their claims
 def bundled(name: str) -> tuple[Scene, Layout, np.ndarray]:
-    scene = Scene.load(SCENES_DIR / f"{name}.json")
+    scene = load_scene(SCENES_DIR / f"{name}.json")
     layout = Layout.from_scene(scene)
     return scene, layout, layout.all_present()
 

@@ -13,6 +13,7 @@ import matplotlib
 import numpy as np
 import pytest
 
+from tamp.scenario import load_scene
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, obstacle_intervals, wall_window
 from tamp.task.plan import Decision, Histogram, Plan
@@ -24,7 +25,7 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def scene(name: str) -> Scene:
-    return Scene.load(SCENES_DIR / f"{name}.json")
+    return load_scene(SCENES_DIR / f"{name}.json")
 
 
 def hand_plan(target_scene: Scene, relocated: tuple[str, ...], *,
@@ -89,8 +90,8 @@ def test_drawing_needs_no_display_and_the_task_layer_never_loads_matplotlib(
         "import sys\n"
         "import tamp.generator, tamp.task.geometry, tamp.task.sweep, tamp.viz\n"
         "assert 'matplotlib' not in sys.modules, 'imported eagerly'\n"
-        "from tamp.scene import Scene\n"
-        f"scene = Scene.load({str(SCENES_DIR / 'default.json')!r})\n"
+        "from tamp.scenario import load_scene\n"
+        f"scene = load_scene({str(SCENES_DIR / 'default.json')!r})\n"
         f"tamp.viz.draw_plan(scene, None, {str(tmp_path / 'headless.png')!r})\n"
     )
     env = {k: v for k, v in os.environ.items()

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from tamp.generator import GeneratorOptions, generate
-from tamp.scene import Scene, SceneError, SceneObject
+from tamp.scenario import load_scene
+from tamp.scene import SceneError, SceneObject
 from tamp.sim.quiet import quiet_c_output
 from tamp.sim.snapshot import restore, take
 from tamp.sim.world import (
@@ -25,7 +26,7 @@ from tamp.sim.world import (
     World,
 )
 
-SCENE = Scene.load(os.path.join(os.path.dirname(__file__), "..", "scenes", "default.json"))
+SCENE = load_scene(os.path.join(os.path.dirname(__file__), "..", "scenes", "default.json"))
 
 
 @pytest.fixture(scope="module")
@@ -43,8 +44,8 @@ def aabb(world: World, body: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_importing_and_building_a_world_prints_nothing():
-    code = ("from tamp.scene import Scene; from tamp.sim.world import World; "
-            "w = World.build(Scene.load('scenes/default.json')); w.close()")
+    code = ("from tamp.scenario import load_scene; from tamp.sim.world import World; "
+            "w = World.build(load_scene('scenes/default.json')); w.close()")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=os.path.join(os.path.dirname(__file__), ".."), check=True)
     assert out.stdout == ""

@@ -68,6 +68,7 @@ from typing import Any
 
 from tamp.bench.lock import exclusive
 from tamp.bench.records import MODES, load_records, read_records, repair_tail
+from tamp.scenario import load_scene
 from tamp.scene import Scene
 
 __all__ = ["MODES", "BatchInterrupted", "Job", "NotRun", "Stop", "read_records", "run_batch",
@@ -102,7 +103,7 @@ class SceneFile:
     def load(cls, path: str | Path) -> SceneFile:
         """Read and validate ``path``; raise :class:`~tamp.scene.SceneError` naming it."""
         path = Path(path)
-        scene = Scene.load(path)
+        scene = load_scene(path)
         digest = hashlib.sha256(scene.to_json(indent=None).encode()).hexdigest()[:12]
         return cls(name=path.stem, scene=scene, digest=digest)
 
