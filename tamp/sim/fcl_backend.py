@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from tamp.core.contact import Contact
 from tamp.core.grasp import HeldObject
 from tamp.core.pose import pose_matrix
-from tamp.sim.collision import HAND, PrivateClientChecker, collision_setup
+from tamp.sim.collision_base import HAND, PrivateClientChecker, collision_setup
 from tamp.sim.quiet import quiet_c_output
 
 __all__ = ["FclChecker"]

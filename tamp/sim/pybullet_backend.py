@@ -63,7 +63,7 @@ from numpy.typing import ArrayLike, NDArray
 from tamp.core.contact import Contact
 from tamp.core.grasp import HeldObject
 from tamp.core.pose import matrix_to_quaternion, pose_matrix
-from tamp.sim.collision import (
+from tamp.sim.collision_base import (
     HAND,
     CollisionSetup,
     PrivateClientChecker,
