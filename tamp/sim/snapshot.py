@@ -19,15 +19,53 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from tamp.core.pose import Pose
 from tamp.scene import SceneObject
-from tamp.sim.world import World
 
-__all__ = ["ObjectState", "WorldSnapshot", "copy_state", "restore", "take"]
+__all__ = ["ObjectState", "SnapshotWorld", "WorldSnapshot", "copy_state", "restore", "take"]
+
+
+class SnapshotWorld(Protocol):
+    """What a snapshot reads and writes of a :class:`tamp.sim.world.World` (which imports this
+    module for :meth:`~tamp.sim.world.World.preserved`)."""
+
+    p: Any
+    client: int
+    robot_id: int
+    link_parent: dict[int, int]
+
+    @property
+    def object_ids(self) -> tuple[str, ...]: ...
+
+    @property
+    def attachments(self) -> dict[str, NDArray[np.float64]]: ...
+
+    @property
+    def constrained(self) -> frozenset[str]: ...
+
+    def object_body(self, object_id: str) -> int: ...
+
+    def object_spec(self, object_id: str) -> SceneObject: ...
+
+    def object_pose(self, object_id: str) -> Pose: ...
+
+    def add_object(self, spec: SceneObject) -> int: ...
+
+    def remove_object(self, object_id: str) -> None: ...
+
+    def reorder_objects(self, order: Sequence[str]) -> None: ...
+
+    def attach(self, object_id: str, grasp_from_object: ArrayLike | None = None, *,
+               constraint: bool = True) -> None: ...
+
+    def detach(self, object_id: str) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -52,7 +90,7 @@ class ObjectState:
 
 @dataclass(frozen=True)
 class WorldSnapshot:
-    """The full state of a :class:`World` at one moment.
+    """The full state of a :class:`~tamp.sim.world.World` at one moment.
 
     Attributes
     ----------
@@ -75,7 +113,7 @@ class WorldSnapshot:
         return tuple(name for name, _ in self.objects)
 
 
-def _movable_joints(world: World) -> tuple[int, ...]:
+def _movable_joints(world: SnapshotWorld) -> tuple[int, ...]:
     p = world.p
     return tuple(j for j in sorted(world.link_parent)
                  if p.getJointInfo(world.robot_id, j, physicsClientId=world.client)[2]
@@ -114,12 +152,12 @@ def _ulps(value: float, count: int) -> float:
     return value
 
 
-def take(world: World) -> WorldSnapshot:
+def take(world: SnapshotWorld) -> WorldSnapshot:
     """Record the world's full state.
 
     Parameters
     ----------
-    world : World
+    world : tamp.sim.world.World
 
     Returns
     -------
@@ -144,7 +182,7 @@ def take(world: World) -> WorldSnapshot:
                          objects=tuple(objects), attachments=attachments)
 
 
-def restore(world: World, snap: WorldSnapshot) -> None:
+def restore(world: SnapshotWorld, snap: WorldSnapshot) -> None:
     """Put the world back into the recorded state.
 
     Objects added since the snapshot are removed, objects removed since are recreated from
@@ -153,7 +191,7 @@ def restore(world: World, snap: WorldSnapshot) -> None:
 
     Parameters
     ----------
-    world : World
+    world : tamp.sim.world.World
     snap : WorldSnapshot
         Taken from this world (its robot).
     """
@@ -192,10 +230,10 @@ def restore(world: World, snap: WorldSnapshot) -> None:
             world.attach(object_id, np.array(matrix), constraint=constraint)
 
 
-def copy_state(source: World, target: World) -> None:
+def copy_state(source: SnapshotWorld, target: SnapshotWorld) -> None:
     """Bring ``target`` to ``source``'s state: robot joints, objects, poses, attachments.
 
-    Both worlds must have been built alike (:meth:`World.twin`): the robot's joints are matched
-    by index. ``source`` is only read.
+    Both worlds must have been built alike (:meth:`tamp.sim.world.World.twin`): the robot's
+    joints are matched by index. ``source`` is only read.
     """
     restore(target, take(source))

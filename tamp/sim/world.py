@@ -85,6 +85,7 @@ from tamp.overlaps import worst_overlap
 from tamp.robots import RobotConfig, get_robot
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.sim.quiet import import_pybullet, quiet_c_output
+from tamp.sim.snapshot import restore, take
 
 __all__ = [
     "DEFAULT_MOUNT",
@@ -764,8 +765,6 @@ class World:
     @contextlib.contextmanager
     def preserved(self) -> Iterator[World]:
         """Run a block and put the world back exactly as it was (see :mod:`tamp.sim.snapshot`)."""
-        from tamp.sim.snapshot import restore, take
-
         snap = take(self)
         try:
             yield self
