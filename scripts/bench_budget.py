@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from tamp.bench.runner import Job, read_records, run_batch
+from tamp.bench.job import Job
+from tamp.bench.runner import read_records, run_batch
 
 BUDGETS = ("count", "wall")
 

@@ -30,7 +30,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from tamp.bench.runner import Job, read_records, run_batch
+from tamp.bench.job import Job
+from tamp.bench.runner import read_records, run_batch
 
 DEFAULT_N = (4, 6, 8, 10, 20)
 

@@ -517,7 +517,7 @@ def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
                 methods: tuple[str, ...], mode: str, scenes_dir: Path | None,
                 hand: str | None = None, budget: str = "count") -> list[Any]:
     """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
-    from tamp.bench.runner import Job, scene_files
+    from tamp.bench.job import Job, scene_files
 
     if scenes_dir is None:
         return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand, budget=budget)

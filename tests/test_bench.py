@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+from tamp.bench.job import TIMING_FIELDS, Job, run_job
 from tamp.bench.report import write_reports
-from tamp.bench.runner import TIMING_FIELDS, Job, read_records, run_batch, run_job
+from tamp.bench.runner import read_records, run_batch
 from tamp.cli import main
 
 METHODS = ("vfh", "baseline", "gaussian", "optimal")
@@ -243,7 +244,7 @@ def test_a_bad_scenes_folder_is_a_one_line_error_before_anything_runs(
 
 
 def test_a_scene_file_job_carries_its_object_count(scene_dir: Path) -> None:
-    from tamp.bench.runner import SceneFile
+    from tamp.bench.job import SceneFile
 
     scene_file = SceneFile.load(scene_dir / "shelf-a.json")
     job = Job.from_file(scene_file, 3, "vfh", "planar")
@@ -276,7 +277,7 @@ def test_an_episode_process_of_its_own_hands_back_the_local_record() -> None:
 _DIES_ON_SEED_1 = (
     "import os, pickle, sys\n"
     "from dataclasses import replace\n"
-    "from tamp.bench.runner import run_job\n"
+    "from tamp.bench.job import run_job\n"
     "job = pickle.load(sys.stdin.buffer)\n"
     "if job.seed == 1:\n"
     "    os.kill(os.getpid(), 9)\n"

@@ -28,7 +28,8 @@ from tamp.bench.cluster import (
     DaskBackend,
     run_on_worker,
 )
-from tamp.bench.runner import TIMING_FIELDS, Job, read_records, run_batch, run_job
+from tamp.bench.job import TIMING_FIELDS, Job, run_job
+from tamp.bench.runner import read_records, run_batch
 from tamp.cli import main
 from tamp.paths import SCENES_DIR
 

@@ -18,9 +18,10 @@ from pathlib import Path
 
 from click.testing import CliRunner
 
+from tamp.bench.job import Job
 from tamp.bench.records import load_records
 from tamp.bench.report import write_reports
-from tamp.bench.runner import Job, read_records, run_batch
+from tamp.bench.runner import read_records, run_batch
 from tamp.cli import main
 
 #: An episode process: appends "time pid key" to $STARTED, sleeps $SLEEP s, returns a record.
@@ -28,7 +29,7 @@ FAKE_CHILD = textwrap.dedent("""
     import os, pickle, sys, time
     from dataclasses import replace
     from tamp.bench.process import PARENT_ENV, die_with_parent
-    from tamp.bench.runner import run_job
+    from tamp.bench.job import run_job
     die_with_parent(int(os.environ[PARENT_ENV]))
     job = pickle.load(sys.stdin.buffer)
     with open(os.environ["STARTED"], "a") as fh:

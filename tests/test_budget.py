@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from tamp.bench.runner import Job, run_job
+from tamp.bench.job import Job, run_job
 from tamp.cli import main
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.ompl_adapter import (

@@ -175,7 +175,7 @@ def test_proven_optimal_is_false_when_the_budget_runs_out_and_true_otherwise() -
 
 
 def test_bench_records_carry_proven_optimal_for_optimal_only(tmp_path: Path) -> None:
-    from tamp.bench.runner import Job, run_job
+    from tamp.bench.job import Job, run_job
 
     assert run_job(Job(6, 0, "optimal", "planar"))["proven_optimal"] is True
     assert run_job(Job(6, 0, "vfh", "planar"))["proven_optimal"] is None

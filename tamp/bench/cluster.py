@@ -16,7 +16,7 @@ How a job runs on a worker (:func:`run_on_worker`):
 
 What becomes of failures:
 
-- the job raises: :func:`~tamp.bench.runner.run_job` records it, as locally;
+- the job raises: :func:`~tamp.bench.job.run_job` records it, as locally;
 - the episode's process dies: :class:`~tamp.bench.process.EpisodeProcessDied`, recorded as
   a failed episode;
 - the worker dies: the scheduler retries the task elsewhere up to
@@ -39,8 +39,9 @@ from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import CancelledError
 from typing import Any
 
+from tamp.bench.job import Job, Stop, run_job, versions
 from tamp.bench.process import run_in_subprocess
-from tamp.bench.runner import Backend, Job, Outcome, Stop, run_job, versions
+from tamp.bench.runner import Backend, Outcome
 
 log = logging.getLogger(__name__)
 

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from tamp.bench.records import MODES
-from tamp.bench.report import METHOD_ORDER, summarize
+from tamp.bench.summary import METHOD_ORDER, summarize
 from tamp.outputs import write_atomically
 
 _COLOURS = {"baseline": "#8c8c8c", "gaussian": "#4c72b0", "vfh": "#dd8452",

@@ -8,7 +8,7 @@ workers, which are daemonic and may not start ``multiprocessing`` children. A pr
 takes no other job with it: its own job is recorded failed (:class:`EpisodeProcessDied`).
 
 Lifetime: an episode process runs in a session of its own, so a Ctrl-C at the terminal reaches
-only the bench, which decides (:class:`tamp.bench.runner.Stop`): the first lets running
+only the bench, which decides (:class:`tamp.bench.job.Stop`): the first lets running
 episodes finish, the second ends them. And it dies with the process that started it, even one
 killed by SIGKILL: on Linux through ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, elsewhere through a
 thread that watches the parent's pid (:func:`die_with_parent`).
@@ -27,7 +27,7 @@ import threading
 import time
 from typing import Any
 
-from tamp.bench.runner import Job, NotRun, Stop, run_job
+from tamp.bench.job import Job, NotRun, Stop, run_job
 
 #: Environment variable that hands an episode process its parent's pid.
 PARENT_ENV = "TAMP_EPISODE_PARENT"
@@ -51,7 +51,7 @@ def run_in_subprocess(job: Job, stop: Stop | None = None) -> dict[str, Any]:
     job : Job
     stop : Stop, optional
         Once ``stop.launching`` is set no process is started; once ``stop.ending`` is set a
-        running one is killed. Either way :class:`~tamp.bench.runner.NotRun` is raised: the
+        running one is killed. Either way :class:`~tamp.bench.job.NotRun` is raised: the
         job is not recorded and a resume runs it.
 
     Raises

@@ -18,7 +18,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from tamp.bench.plots import write_plots
 from tamp.bench.records import load_records
+from tamp.bench.summary import METHOD_ORDER, method_label, summarize
 from tamp.outputs import write_text
 
 #: Lee et al., Table I: mean (std) over 10 instances per N (execution time in s).
@@ -30,56 +32,10 @@ PAPER = {
     "vfh": {"time": {4: (74.6, 26.6), 6: (133.8, 53.5), 8: (130.2, 39.5), 10: (154.8, 37.3)},
             "relocations": {4: (1.4, 0.6), 6: (2.4, 0.9), 8: (2.3, 1.1), 10: (3.0, 0.8)}},
 }
-METHOD_ORDER = ("baseline", "gaussian", "vfh", "optimal")
-
-
-def _stats(values: list[float]) -> tuple[float, float] | None:
-    if not values:
-        return None
-    return statistics.fmean(values), (statistics.pstdev(values) if len(values) > 1 else 0.0)
 
 
 def _cell(stat: tuple[float, float] | None, digits: int) -> str:
     return "-" if stat is None else f"{stat[0]:.{digits}f} ({stat[1]:.{digits}f})"
-
-
-def method_label(record: dict[str, Any]) -> str:
-    """The method a record counts under: its name, with ``/robot`` or ``/disc`` appended when
-    it planned for another hand than its mode's default (records without a hand are the
-    default's)."""
-    from tamp.executor.hand import EPISODE_HAND
-
-    default = "disc" if record["mode"] == "planar" else EPISODE_HAND
-    hand = record.get("hand") or default
-    return record["method"] if hand == default else f"{record['method']}/{hand}"
-
-
-def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[str, Any]]:
-    """(mode, method, n) -> episodes, success rate, relocations/time stats, median planning."""
-    groups: dict[tuple[str, str, int], list[dict[str, Any]]] = {}
-    for r in records:
-        groups.setdefault((r["mode"], method_label(r), r["n"]), []).append(r)
-    out = {}
-    for key, group in sorted(groups.items()):
-        ok = [r for r in group if r["success"]]
-        planning = [r["planning_time_s"] for r in group if r["planning_time_s"] is not None]
-        # Records written before the executor counted its picks have no such field.
-        counted = [r for r in group if isinstance(r.get("picks"), int)]
-        picks = sum(r["picks"] for r in counted)
-        out[key] = {
-            "episodes": len(group),
-            "success": len(ok) / len(group),
-            "relocations": _stats([r["relocations"] for r in ok if r["relocations"] is not None]),
-            # records from before pushes existed made none
-            "pushes": _stats([r.get("pushes", 0) for r in ok]) if ok else None,
-            "time": _stats([r["execution_time_s"] for r in ok
-                            if r["execution_time_s"] is not None]),
-            "planning": statistics.median(planning) if planning else None,
-            "picks": picks,
-            "substituted": (sum(r["picks_substituted"] for r in counted) / picks
-                            if picks else None),
-        }
-    return out
 
 
 def _improvement(summary, mode: str, metric: str, other: str) -> str:
@@ -215,7 +171,5 @@ def write_reports(out_dir: Path, plots: bool = True,
     write_text(md, markdown(records))
     write_text(table, csv_text(records))
     if plots:
-        from tamp.bench.plots import write_plots
-
         write_plots(records, out_dir)
     return md, table
