@@ -24,9 +24,10 @@ import time
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.executor.hand import hand_for
 from tamp.generator import GeneratorOptions, generate
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.methods import METHODS, plan
 
 QUALITY_N = (4, 6, 8, 10, 15, 20)

@@ -2,7 +2,7 @@
 """The fitted hand's planar footprint against the 3D collision checks, on random placements.
 
 For each object radius the hand is opened to fit it (``tamp.robots.hand.fitted_opening``) and
-its footprint is the task layer's :class:`~tamp.task.hand.HandModel`
+its footprint is the task layer's :class:`~tamp.core.hand.HandModel`
 (``tamp.robots.hand.hand_model``). A lone object ``t`` stands in the shelf; the arm is solved
 (IK, fitted fingers) along the straight approach from the pre-grasp into the grasp, and along
 the first centimetres of the retreat with the fingers closed. A neighbour cylinder is then put

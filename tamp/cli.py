@@ -23,6 +23,7 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
+from tamp.core.hand import HandKind
 from tamp.executor.hand import EPISODE_HAND
 from tamp.outputs import FIGURE_FORMATS, check_file, check_folder
 from tamp.paths import DEFAULT_SCENE
@@ -178,8 +179,12 @@ _HAND_HELP = ("The hand the task layer plans for: disc (the paper's gripper disc
               "spread, reach and stop-short).")
 
 
-def _hand_option(default: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    return click.option("--hand", type=click.Choice(["disc", "robot"]), default=default,
+#: The --hand choices: the hand kinds' values (plain strings, as the JSON output spells them).
+_HAND_CHOICES = click.Choice([kind.value for kind in HandKind])
+
+
+def _hand_option(default: HandKind) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    return click.option("--hand", type=_HAND_CHOICES, default=default.value,
                         show_default=True, help=_HAND_HELP)
 
 
@@ -211,7 +216,7 @@ code is then 2 (bad input) or 1 (planning raised).
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
               help=_METHOD_HELP)
-@_hand_option("disc")
+@_hand_option(HandKind.DISC)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
 @verbose_option
 def plan_cmd(scenes: tuple[Path, ...], method: str, hand: str, as_json: bool) -> None:
@@ -264,7 +269,7 @@ def _plan_table(label: str, result: Any) -> str:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               required=True, help="Figure file: .png, .svg or .pdf.")
 @verbose_option
-@_hand_option("disc")
+@_hand_option(HandKind.DISC)
 @user_errors
 def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     """Draw SCENE top-down with the chosen plan and the target's histogram.
@@ -583,8 +588,9 @@ class _ListOptions(click.Command):
               required=True, help="Folder for episodes.jsonl and the reports.")
 @click.option("--resume/--no-resume", default=True, show_default=True,
               help="Skip episodes already in the JSONL.")
-@click.option("--hand", type=click.Choice(["disc", "robot"]),
-              help=_HAND_HELP + f" Default: disc for --mode planar, {EPISODE_HAND} for episodes.")
+@click.option("--hand", type=_HAND_CHOICES,
+              help=_HAND_HELP + f" Default: {HandKind.DISC} for --mode planar, {EPISODE_HAND} "
+              "for episodes.")
 @verbose_option
 @click.pass_context
 @user_errors

@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tamp.core.hand import HandModel
 from tamp.generator import GeneratorOptions, generate
 from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, obstacle_intervals
-from tamp.task.hand import DISC, HandModel, blocked_half_angle
+from tamp.task.hand import DISC, blocked_half_angle
 from tamp.task.methods import plan
 
 ROOT = Path(__file__).resolve().parents[1]

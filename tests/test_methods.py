@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
+from tamp.core.hand import HandModel
 from tamp.generator import GeneratorOptions, generate
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.task.gaussian import GaussianOptions, plan_gaussian
 from tamp.task.geometry import Layout, free_intervals, is_accessible, wrap
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.methods import METHODS, get_method, plan
 from tamp.task.plan import Plan
 from tamp.task.sweep import min_blockers

@@ -9,12 +9,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from tamp.core.hand import HandModel
 from tamp.executor.episode import EpisodeOptions, run_episode
 from tamp.executor.hand import robot_hand
 from tamp.motion.grasps import grasp_poses, slide_poses
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
 from tamp.task.geometry import Layout, is_accessible
-from tamp.task.hand import DISC, HandModel, hand_hits_along
+from tamp.task.hand import DISC, hand_hits_along
 from tamp.task.methods import METHODS, plan
 from tamp.task.slide import free_slide, slide_table
 

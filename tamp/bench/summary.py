@@ -9,6 +9,7 @@ from __future__ import annotations
 import statistics
 from typing import Any
 
+from tamp.core.hand import HandKind
 from tamp.executor.hand import EPISODE_HAND
 
 METHOD_ORDER = ("baseline", "gaussian", "vfh", "optimal")
@@ -24,7 +25,7 @@ def method_label(record: dict[str, Any]) -> str:
     """The method a record counts under: its name, with ``/robot`` or ``/disc`` appended when
     it planned for another hand than its mode's default (records without a hand are the
     default's)."""
-    default = "disc" if record["mode"] == "planar" else EPISODE_HAND
+    default = HandKind.DISC if record["mode"] == "planar" else EPISODE_HAND
     hand = record.get("hand") or default
     return record["method"] if hand == default else f"{record['method']}/{hand}"
 

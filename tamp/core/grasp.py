@@ -8,7 +8,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["GraspPoses", "HeldObject"]
+__all__ = ["MAX_BACKOFF", "GraspPoses", "HeldObject"]
+
+#: Largest distance (m) a side grasp may stop short of the object's axis (the fingertips then
+#: still reach it): the default of :attr:`tamp.motion.grasps.GraspOptions.max_backoff` and of
+#: the robot hand model's ``stop_short`` (:func:`tamp.robots.hand.hand_model`).
+MAX_BACKOFF = 0.03
 
 
 @dataclass(frozen=True, eq=False)

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.core.pose import tilt_deg
 from tamp.executor.actions import (
     ActionPlan,
@@ -64,7 +65,7 @@ from tamp.sim.interpreter import SegmentInterpreter
 from tamp.sim.snapshot import copy_state
 from tamp.sim.world import World
 from tamp.task.geometry import Layout
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.methods import get_method
 from tamp.task.plan import Plan
 from tamp.task.push_search import RoundOrder, is_refused, push_key, round_order

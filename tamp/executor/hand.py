@@ -18,15 +18,18 @@ from __future__ import annotations
 import functools
 from dataclasses import replace
 
-from tamp.task.hand import DISC, PRESHAPED, SEARCH_CONE_DEG, HandModel
+from tamp.core.hand import HandKind, HandModel
+from tamp.robots import get_robot
+from tamp.robots.hand import hand_model
+from tamp.task.hand import DISC, PRESHAPED, SEARCH_CONE_DEG
 
 __all__ = ["EPISODE_HAND", "HAND_KINDS", "hand_for", "robot_hand"]
 
-#: The hand models a plan can be made for.
-HAND_KINDS = ("disc", "robot")
+#: The hand models a plan can be made for: :class:`~tamp.core.hand.HandKind`'s members, as a
+#: tuple for membership tests of plain strings (``"disc" in HandKind`` raises before Python 3.12).
+HAND_KINDS: tuple[HandKind, ...] = tuple(HandKind)
 #: The hand episodes plan for unless told (``tamp run``, ``tamp demo``, the episode benches).
-EPISODE_HAND = "robot"
-
+EPISODE_HAND = HandKind.ROBOT
 
 
 def robot_hand(model: str, fitted: bool = True) -> HandModel:
@@ -50,16 +53,14 @@ def robot_hand(model: str, fitted: bool = True) -> HandModel:
 
 @functools.lru_cache(maxsize=8)
 def _fitted(model: str) -> HandModel:
-    from tamp.robots import get_robot
-    from tamp.robots.hand import hand_model
-
     return replace(hand_model(get_robot(model)), cone_deg=SEARCH_CONE_DEG, slide=True)
 
 
 def hand_for(kind: str, model: str) -> HandModel:
-    """The hand model called ``kind`` (``disc`` or ``robot``) for robot ``model``."""
-    if kind == "disc":
+    """The hand model called ``kind`` (a :class:`~tamp.core.hand.HandKind`, or its value) for
+    robot ``model``."""
+    if kind == HandKind.DISC:
         return DISC
-    if kind == "robot":
+    if kind == HandKind.ROBOT:
         return robot_hand(model)
     raise ValueError(f"unknown hand {kind!r} (known: {', '.join(HAND_KINDS)})")

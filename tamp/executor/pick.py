@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass, replace
 
 from tamp.core.grasp import GraspPoses, HeldObject
+from tamp.core.hand import HandModel
 from tamp.core.segment import Segment, SegmentKind
 from tamp.executor.actions import (
     ActionPlan,
@@ -42,7 +43,7 @@ from tamp.motion.grasps import cartesian_waypoints, grasp_poses, slide_poses
 from tamp.robots.hand import fingertip_points, footprint
 from tamp.scene import Scene, SceneObject
 from tamp.sim.ik import GraspIK, solve_grasp_ik
-from tamp.task.hand import PRESHAPED, HandModel, grasp_backoff
+from tamp.task.hand import PRESHAPED, grasp_backoff
 from tamp.task.slide import Slide
 
 __all__ = ["BACK_CLEARANCE_STEPS", "Faults", "PickPlanner", "closable_grasp"]

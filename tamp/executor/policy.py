@@ -40,6 +40,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.executor.actions import (
     ActionPlan,
     EpisodeFailure,
@@ -59,7 +60,7 @@ from tamp.task.geometry import (
     to_world_deg,
     wrap,
 )
-from tamp.task.hand import PRESHAPED, HandModel
+from tamp.task.hand import PRESHAPED
 from tamp.task.placement import PutDownSite, shelf_spots
 from tamp.task.plan import Decision, Plan
 from tamp.task.slide import Slide

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterator
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
-from tamp.task.hand import HandModel
 from tamp.task.push import Push
 from tamp.task.push_search import RoundOrder, ranked_pushes
 

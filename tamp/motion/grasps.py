@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tamp.core.grasp import GraspPoses
+from tamp.core.grasp import MAX_BACKOFF, GraspPoses
 from tamp.scene import Scene
 
 __all__ = ["GraspOptions", "cartesian_waypoints", "grasp_poses", "slide_poses",
@@ -89,7 +89,7 @@ class GraspOptions:
     lift: float = 0.01
     fingertips: tuple[tuple[float, float], ...] = ((0.0354, 0.0511), (0.0321, 0.0734))
     back_clearance: float = 0.006
-    max_backoff: float = 0.03
+    max_backoff: float = MAX_BACKOFF
 
     def __post_init__(self) -> None:
         if not 0.0 < self.height_fraction <= 1.0:

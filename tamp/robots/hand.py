@@ -28,7 +28,7 @@ kinematics in numpy, never from a constant:
    grown by the backend) gets the margin added to its extent.
 
 :func:`hand_model` turns the footprint at the fitted opening into the task layer's
-:class:`~tamp.task.hand.HandModel` (kind ``robot``), one row per object radius.
+:class:`~tamp.core.hand.HandModel` (kind ``robot``), one row per object radius.
 
 Frames: ``grasp`` is the robot's grasp frame (``robots/README.md``): the cylinder's axis along
 ``cylinder_axis_in_grasp_frame`` through its origin, the hand axis (palm out through the
@@ -49,8 +49,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tamp.core.grasp import MAX_BACKOFF
+from tamp.core.hand import HandKind, HandModel
 from tamp.robots.config import FingerFit, RobotConfig
-from tamp.task.hand import HandModel
 
 __all__ = ["COLLISION_MARGIN", "FingerOpening", "HandFootprintAt", "HandGeometry",
            "fingertip_points", "fitted_opening", "footprint", "hand_geometry", "hand_model",
@@ -693,8 +694,8 @@ def hand_model(robot: RobotConfig, clearance: float | None = None,
     radii : iterable of float, optional
         Object radii (m) to tabulate, increasing; default 2.5 to 4.5 cm every 2.5 mm.
     stop_short : float, optional
-        Largest stop-short of the grasp (m); default
-        :attr:`tamp.motion.grasps.GraspOptions.max_backoff`.
+        Largest stop-short of the grasp (m); default :data:`tamp.core.grasp.MAX_BACKOFF`, the
+        side grasp's own default (:attr:`tamp.motion.grasps.GraspOptions.max_backoff`).
     margin : float
         The 3D checks' collision margin (m), included in every length.
 
@@ -704,8 +705,7 @@ def hand_model(robot: RobotConfig, clearance: float | None = None,
         Kind ``robot``; ``palm_half_width`` the widest palm over the radii. Cached.
     """
     if stop_short is None:
-        from tamp.motion.grasps import GraspOptions  # numpy only; late to keep layers apart
-        stop_short = GraspOptions().max_backoff
+        stop_short = MAX_BACKOFF
     radii = tuple(float(r) for r in (table_radii(*DEFAULT_RADII) if radii is None else radii))
     used = _fit_of(robot).clearance if clearance is None else float(clearance)
     # The footprint has a kink where the fitted opening reaches the widest one: a row there
@@ -759,7 +759,7 @@ def _hand_model(robot: RobotConfig, clearance: float, radii: tuple[float, ...],
     table = table + raise_by
     columns = {k: tuple(float(v) for v in table[:, i]) for i, k in enumerate(_ROW_FIELDS)}
     return HandModel(
-        kind="robot", radii=radii, half_width=columns["half_width"], reach=columns["reach"],
+        kind=HandKind.ROBOT, radii=radii, half_width=columns["half_width"], reach=columns["reach"],
         closed_half_width=columns["closed_half_width"], closed_reach=columns["closed_reach"],
         palm_half_width=max(columns["palm_half_width"]), stop_short=stop_short,
         clearance=clearance)

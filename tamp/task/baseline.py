@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import (
     Layout,
@@ -20,7 +21,7 @@ from tamp.task.geometry import (
     obstacle_intervals,
     preferred_direction,
 )
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with
 

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, leaves_between_walls, wrap
-from tamp.task.hand import PRESHAPED, HandModel, needed_backoff
+from tamp.task.hand import PRESHAPED, needed_backoff
 from tamp.task.slide import Slide, SlideTable, build_tables, slide_table
 
 __all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]

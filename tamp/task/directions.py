@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, leaves_between_walls, wrap
-from tamp.task.hand import HandModel, hand_hits_along
+from tamp.task.hand import hand_hits_along
 from tamp.task.plan import Decision
 from tamp.task.slide import Slide, slide_table
 

@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, wrap
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.histogram import sector_view
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.baseline import plan_baseline
 from tamp.task.gaussian import plan_gaussian
 from tamp.task.geometry import Layout
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.plan import Plan
 from tamp.task.vfh import plan_vfh
 

@@ -69,6 +69,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import (
     MIN_FREE_WIDTH,
@@ -77,7 +78,7 @@ from tamp.task.geometry import (
     obstacle_intervals,
     open_window,
 )
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.picks import pick
 from tamp.task.plan import Plan
 from tamp.task.slide import build_tables, slide_table

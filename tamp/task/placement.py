@@ -29,9 +29,10 @@ from enum import StrEnum
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.geometry import Layout, free_intervals, leaves_between_walls, wrap
-from tamp.task.hand import HandModel, hand_hits_along
+from tamp.task.hand import hand_hits_along
 from tamp.task.plan import Plan
 
 #: Spacing of the candidate grid (m).

@@ -18,9 +18,9 @@ from __future__ import annotations
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.clearing import hand_clearing
-from tamp.task.hand import HandModel
 from tamp.task.push import Push, PushOptions, candidate_pushes
 
 __all__ = ["RoundOrder", "is_refused", "push_key", "ranked_pushes", "round_order"]

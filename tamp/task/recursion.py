@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import (
     Layout,
@@ -33,7 +34,7 @@ from tamp.task.geometry import (
     layout_for,
     trapped,
 )
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.picks import pick
 from tamp.task.plan import Decision, Histogram, Plan
 from tamp.task.slide import free_slide

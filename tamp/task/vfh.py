@@ -26,9 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, preferred_direction
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.histogram import run_nearest_zero, sector_view
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with

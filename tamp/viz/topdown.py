@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import (
     Layout,
@@ -38,7 +39,7 @@ from tamp.task.geometry import (
     preferred_direction,
     wall_window,
 )
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
 from tamp.task.plan import Decision, Plan
 from tamp.task.push import Push
 from tamp.task.slide import Slide
