@@ -77,3 +77,112 @@ def test_ompl_is_imported_by_the_adapter_alone() -> None:
     users = {p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*.py")
              if any(m.split(".")[0] == "ompl" for m in imported_modules(p))}
     assert users == {"motion/ompl_adapter.py"}
+
+
+# -- imports inside functions, and circles ---------------------------------------------------------
+
+#: What a module may import inside a function: heavy or optional libraries, loaded only where
+#: they are used (the top-level names).
+HEAVY = {"ompl", "dask", "distributed", "imageio", "PIL", "pybullet", "pybullet_data", "toppra",
+         "trimesh", "matplotlib",
+         "fcntl"}  # POSIX only: the bench's lock does without it elsewhere
+#: A project module imported inside a function, because of the heavy library it brings.
+HEAVY_PROJECT = {("bench/job.py", "tamp.executor.episode"): "OMPL and pybullet, in the episode's "
+                                                            "own process only"}
+#: The circle of tamp.task.geometry and tamp.task.slide is being removed by a change of its own:
+#: drop this entry with it.
+PENDING = {("task/slide.py", "tamp.task.geometry")}
+
+
+def late_imports(source: str, package: str) -> set[str]:
+    """The modules imported inside a function (or a method) of ``source``."""
+    out = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            for inner in ast.walk(node):
+                if isinstance(inner, ast.Import | ast.ImportFrom):
+                    out |= imports_in(ast.unparse(inner), package)
+    return out
+
+
+def _package(path: Path) -> str:
+    return ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts[:-1])
+
+
+def test_the_late_import_reader_sees_imports_in_functions_only() -> None:
+    source = ("import math\n"
+              "class A:\n    def f(self):\n        if True:\n            import trimesh\n"
+              "def g():\n    from . import world\n")
+    assert late_imports(source, "tamp.sim") == {"trimesh", "tamp.sim"}
+
+
+@pytest.mark.parametrize("path", [p for p in sorted(PACKAGE.rglob("*.py"))
+                                  if p.relative_to(PACKAGE).as_posix() != "cli.py"],
+                         ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_no_module_imports_inside_a_function_but_heavy_libraries(path: Path) -> None:
+    """A late import may not hide a circle: only heavy or optional libraries load late (and
+    anything in the ``tamp`` command's own functions, which load what each command needs)."""
+    name = path.relative_to(PACKAGE).as_posix()
+    bad = {m for m in late_imports(path.read_text(), _package(path))
+           if m.split(".")[0] not in HEAVY and (name, m) not in HEAVY_PROJECT
+           and (name, m) not in PENDING}
+    assert not bad, f"{name} imports {sorted(bad)} inside a function"
+
+
+def _module_of(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Project module -> the project modules it imports anywhere (``from package import
+    submodule`` counts as the submodule)."""
+    modules = {_module_of(p): p for p in PACKAGE.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for module, path in modules.items():
+        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = next(iter(imports_in(ast.unparse(node), package)))
+                named = {f"{base}.{a.name}" for a in node.names} & modules.keys()
+                edges |= named or ({base} & modules.keys())
+            elif isinstance(node, ast.Import):
+                edges |= {a.name for a in node.names} & modules.keys()
+        graph[module] = edges - {module}
+    return graph
+
+
+def test_no_modules_import_each_other_round_a_circle() -> None:
+    graph = import_graph()
+    pending = {(_module_of(PACKAGE / f), m) for f, m in PENDING}
+    for a, b in pending:
+        graph[a].discard(b)
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles = []
+
+    def visit(v: str) -> None:  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert not circles, f"modules that import each other: {circles}"

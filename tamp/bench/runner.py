@@ -35,6 +35,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from tamp.bench.job import Job, NotRun, Stop, failed_record, run_job
 from tamp.bench.lock import exclusive
 from tamp.bench.process import die_with_parent, run_in_subprocess
@@ -194,8 +196,6 @@ def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool 
                 repair_tail(out)
             bar = None
             if progress:
-                from tqdm import tqdm
-
                 bar = tqdm(total=len(todo), unit="episode", dynamic_ncols=True)
             outcomes = runner.run(todo, stop)
             try:

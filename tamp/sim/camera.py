@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from tamp.outputs import write_atomically
 from tamp.sim.world import World
 
 _log = logging.getLogger(__name__)
@@ -130,8 +131,6 @@ class GifRecorder:
         A GIF gives each frame its simulated interval divided by the speed-up; an MP4 plays
         at the constant rate of the median interval.
         """
-        from tamp.outputs import write_atomically
-
         if not self.frames:
             raise ValueError("no frames recorded")
         gaps = np.diff(np.asarray(self.times + [self.times[-1] + 0.25]))

@@ -81,6 +81,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tamp.core.pose import Pose, pose_matrix, yaw_quaternion
+from tamp.meshes import load_mesh
 from tamp.overlaps import worst_overlap
 from tamp.robots import RobotConfig, get_robot
 from tamp.scene import Scene, SceneError, SceneObject
@@ -492,8 +493,6 @@ class World:
                                          physicsClientId=cid)
             rest_z = half[2]
         elif spec.shape == "mesh":
-            from tamp.meshes import load_mesh
-
             path = self.mesh_path(spec)
             vertices, faces = load_mesh(path, f"object {spec.id!r}")
             # a dynamic body needs a convex shape: pybullet takes the hull of the vertices

@@ -15,6 +15,7 @@ from tamp.task.baseline import plan_baseline
 from tamp.task.gaussian import plan_gaussian
 from tamp.task.geometry import Layout
 from tamp.task.hand import DISC
+from tamp.task.optimal import plan_optimal
 from tamp.task.plan import Plan
 from tamp.task.vfh import plan_vfh
 
@@ -28,8 +29,6 @@ class Method(Protocol):
 
 def _plan_optimal(scene: Scene, *, layout: Layout | None = None, hand: HandModel = DISC
                   ) -> Plan:
-    from tamp.task.optimal import plan_optimal
-
     return plan_optimal(scene, layout=layout, hand=hand)
 
 

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tamp.core.hand import HandModel
+from tamp.outputs import write_atomically
 from tamp.scene import Scene
 from tamp.task.geometry import (
     Layout,
@@ -126,8 +127,6 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
     _draw_histogram(ax_hist, scene, layout, decision, None if plan is None else plan.method,
                     direction)
     fig.suptitle(title if title is not None else _default_title(scene, plan))
-    from tamp.outputs import write_atomically
-
     return write_atomically(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120))
 
 
