@@ -2,7 +2,7 @@
 """The fitted hand's planar footprint against the 3D collision checks, on random placements.
 
 For each object radius the hand is opened to fit it (``tamp.robots.hand.fitted_opening``) and
-its footprint is the task layer's :class:`~tamp.task.hand.HandModel`
+its footprint is the task layer's :class:`~tamp.core.hand.HandModel`
 (``tamp.robots.hand.hand_model``). A lone object ``t`` stands in the shelf; the arm is solved
 (IK, fitted fingers) along the straight approach from the pre-grasp into the grasp, and along
 the first centimetres of the retreat with the fingers closed. A neighbour cylinder is then put
@@ -40,6 +40,7 @@ import numpy as np
 from tamp.motion.grasps import cartesian_waypoints, grasp_poses
 from tamp.robots import get_robot
 from tamp.robots.hand import fitted_opening, hand_model
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn
 from tamp.sim.ik import solve_ik, solve_ik_path
@@ -101,7 +102,7 @@ class Rig:
 
 def make_rig(radius: float, phi: float, seed: int = 0) -> Rig:
     """Solve the arm for a lone object of ``radius`` pulled out along ``phi`` (rad)."""
-    base = Scene.load(ROOT / "scenes" / "default.json")
+    base = load_scene(ROOT / "scenes" / "default.json")
     objects = (SceneObject("t", *TARGET_XY, radius, 0.12),
                *(SceneObject(f"n{k}", *_PARKED[k], r, 0.12)
                  for k, r in enumerate(NEIGHBOUR_RADII)))

@@ -22,9 +22,11 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
+from tamp.core.hand import HandKind
 from tamp.executor.hand import EPISODE_HAND
 from tamp.outputs import FIGURE_FORMATS, check_file, check_folder
 from tamp.paths import DEFAULT_SCENE
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneError
 from tamp.task.methods import METHODS, plan
 
@@ -176,8 +178,12 @@ _HAND_HELP = ("The hand the task layer plans for: disc (the paper's gripper disc
               "spread, reach and stop-short).")
 
 
-def _hand_option(default: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    return click.option("--hand", type=click.Choice(["disc", "robot"]), default=default,
+#: The --hand choices: the hand kinds' values (plain strings, as the JSON output spells them).
+_HAND_CHOICES = click.Choice([kind.value for kind in HandKind])
+
+
+def _hand_option(default: HandKind) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    return click.option("--hand", type=_HAND_CHOICES, default=default.value,
                         show_default=True, help=_HAND_HELP)
 
 
@@ -209,14 +215,14 @@ code is then 2 (bad input) or 1 (planning raised).
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
               help=_METHOD_HELP)
-@_hand_option("disc")
+@_hand_option(HandKind.DISC)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
 @verbose_option
 def plan_cmd(scenes: tuple[Path, ...], method: str, hand: str, as_json: bool) -> None:
     bad_input = crashed = 0
     for path in scenes:
         try:
-            scene = Scene.load(path)
+            scene = load_scene(path)
             result = plan(scene, method, hand=_hand(hand, scene))
         except SceneError as exc:
             click.echo(f"tamp: {' '.join(str(exc).split())}", err=True)  # one line, always
@@ -262,7 +268,7 @@ def _plan_table(label: str, result: Any) -> str:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               required=True, help="Figure file: .png, .svg or .pdf.")
 @verbose_option
-@_hand_option("disc")
+@_hand_option(HandKind.DISC)
 @user_errors
 def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     """Draw SCENE top-down with the chosen plan and the target's histogram.
@@ -274,7 +280,7 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)
-    scene = Scene.load(scene_path)
+    scene = load_scene(scene_path)
     model = _hand(hand, scene)
     result = plan(scene, method, hand=model)
     pushes = []
@@ -480,7 +486,7 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int
     for name in ("plan.png", "episode.gif"):
         check_file(out_dir / name, "--out")
     recorder = _recorder(out_dir / "episode.gif", size)
-    scene = Scene.load(DEFAULT_SCENE)
+    scene = load_scene(DEFAULT_SCENE)
     figure = out_dir / "plan.png"
     model = _hand(hand, scene)
     draw_plan(scene, plan(scene, method, hand=model), figure,
@@ -514,7 +520,7 @@ def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
                 methods: tuple[str, ...], mode: str, scenes_dir: Path | None,
                 hand: str | None = None, budget: str = "count") -> list[Any]:
     """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
-    from tamp.bench.runner import Job, scene_files
+    from tamp.bench.job import Job, scene_files
 
     if scenes_dir is None:
         return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand, budget=budget)
@@ -580,8 +586,9 @@ class _ListOptions(click.Command):
               required=True, help="Folder for episodes.jsonl and the reports.")
 @click.option("--resume/--no-resume", default=True, show_default=True,
               help="Skip episodes already in the JSONL.")
-@click.option("--hand", type=click.Choice(["disc", "robot"]),
-              help=_HAND_HELP + f" Default: disc for --mode planar, {EPISODE_HAND} for episodes.")
+@click.option("--hand", type=_HAND_CHOICES,
+              help=_HAND_HELP + f" Default: {HandKind.DISC} for --mode planar, {EPISODE_HAND} "
+              "for episodes.")
 @verbose_option
 @click.pass_context
 @user_errors

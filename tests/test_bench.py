@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+from tamp.bench.job import TIMING_FIELDS, Job, run_job
 from tamp.bench.report import write_reports
-from tamp.bench.runner import TIMING_FIELDS, Job, read_records, run_batch, run_job
+from tamp.bench.runner import read_records, run_batch
 from tamp.cli import main
 
 METHODS = ("vfh", "baseline", "gaussian", "optimal")
@@ -177,7 +178,7 @@ def bench_scenes(scene_dir: Path, out: Path, *extra: str):
 
 def test_scenes_runs_every_method_on_every_scene_file_in_name_order(scene_dir: Path,
                                                                      tmp_path: Path) -> None:
-    from tamp.scene import Scene
+    from tamp.scenario import load_scene
     from tamp.task.methods import plan
 
     out = tmp_path / "out"
@@ -188,7 +189,7 @@ def test_scenes_runs_every_method_on_every_scene_file_in_name_order(scene_dir: P
     assert [r["scene"] for r in records[::2 * len(METHODS)]] == ["shelf-a", "shelf-b", "shelf-c"]
     assert len({r["key"] for r in records}) == len(records)
     for r in records:
-        scene = Scene.load(scene_dir / f"{r['scene']}.json")
+        scene = load_scene(scene_dir / f"{r['scene']}.json")
         assert r["n"] == len(scene.objects) and r["seed"] in (0, 1)
         expected = plan(scene, r["method"]).relocations
         assert r["relocations"] == (None if expected is None else len(expected))
@@ -243,7 +244,7 @@ def test_a_bad_scenes_folder_is_a_one_line_error_before_anything_runs(
 
 
 def test_a_scene_file_job_carries_its_object_count(scene_dir: Path) -> None:
-    from tamp.bench.runner import SceneFile
+    from tamp.bench.job import SceneFile
 
     scene_file = SceneFile.load(scene_dir / "shelf-a.json")
     job = Job.from_file(scene_file, 3, "vfh", "planar")
@@ -276,7 +277,7 @@ def test_an_episode_process_of_its_own_hands_back_the_local_record() -> None:
 _DIES_ON_SEED_1 = (
     "import os, pickle, sys\n"
     "from dataclasses import replace\n"
-    "from tamp.bench.runner import run_job\n"
+    "from tamp.bench.job import run_job\n"
     "job = pickle.load(sys.stdin.buffer)\n"
     "if job.seed == 1:\n"
     "    os.kill(os.getpid(), 9)\n"

@@ -16,6 +16,7 @@ from tamp.executor.hand import robot_hand
 from tamp.executor.options import EpisodeOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.motion.grasps import GraspOptions, grasp_poses
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN
 from tamp.task.clearing import EXCLUDED_HALF_WIDTH, hand_clearing
@@ -24,7 +25,7 @@ from tamp.task.hand import DISC, PRESHAPED, grasp_backoff, hand_hits, needed_bac
 from tamp.task.walls import leaves_between_walls
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = Scene.load(ROOT / "scenes" / "default.json")
+SCENE = load_scene(ROOT / "scenes" / "default.json")
 STRAIGHT_OUT = -math.pi / 2  # pulled out towards the front, -y
 R = 0.0375
 
@@ -244,6 +245,4 @@ def test_an_object_touching_a_neighbour_is_pulled_out_away_from_it() -> None:
 
 
 def test_the_preshaped_hand_stops_short_by_the_side_grasps_limit() -> None:
-    from tamp.motion.grasps import GraspOptions
-
     assert PRESHAPED.stop_short == GraspOptions().max_backoff

@@ -15,6 +15,7 @@ from tamp.executor.options import EpisodeOptions
 from tamp.executor.policy import PolicyOptions
 from tamp.executor.push_policy import PushPolicyOptions
 from tamp.generator import GeneratorOptions, generate
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.task.geometry import Layout, free_intervals, in_intervals, wrap
 from tamp.task.hand import hand_hits
@@ -29,7 +30,7 @@ HAND = robot_hand("jaco6")
 
 
 def default_scene() -> Scene:
-    return Scene.load(ROOT / "scenes" / "default.json")
+    return load_scene(ROOT / "scenes" / "default.json")
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -23,6 +23,7 @@ from tamp.executor.policy import (
     PolicyOptions,
     RoundPolicy,
 )
+from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.task.directions import directions
 from tamp.task.geometry import Layout
@@ -33,7 +34,7 @@ from tamp.task.plan import PickNote
 from tamp.task.walls import leaves_between_walls
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENE = Scene.load(ROOT / "scenes" / "default.json")
+SCENE = load_scene(ROOT / "scenes" / "default.json")
 R = 0.0375
 SLOTS = ((0.10, -0.80), (0.20, -0.80))
 

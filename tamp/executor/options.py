@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from tamp.core.hand import HandModel
 from tamp.executor.arm import MotionSettings
 from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
 from tamp.executor.policy import PolicyOptions
 from tamp.executor.push_policy import PushPolicyOptions
-from tamp.task.hand import HandModel
 
 __all__ = ["EpisodeOptions"]
 

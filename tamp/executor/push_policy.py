@@ -27,6 +27,7 @@ import logging
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 
+from tamp.core.hand import HandModel
 from tamp.executor.actions import (
     PUSH_BRANCHES,
     ActionPlan,
@@ -37,7 +38,6 @@ from tamp.executor.actions import (
     Stage,
 )
 from tamp.scene import Scene
-from tamp.task.hand import HandModel
 from tamp.task.push import Push
 from tamp.task.push_search import (
     PushKey,

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, points_out, wrap
 from tamp.task.geometry import Layout
-from tamp.task.hand import DISC, PRESHAPED, HandModel, needed_backoff
+from tamp.task.hand import DISC, PRESHAPED, needed_backoff
 from tamp.task.slide import Slide, SlideTable
 from tamp.task.walls import leaves_between_walls
 

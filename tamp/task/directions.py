@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.angles import cone_offsets, wrap
 from tamp.task.geometry import Layout
-from tamp.task.hand import DISC, HandModel, hand_hits_along
+from tamp.task.hand import DISC, hand_hits_along
 from tamp.task.plan import Decision
 from tamp.task.slide import Slide
 from tamp.task.walls import leaves_between_walls

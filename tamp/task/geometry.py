@@ -34,9 +34,10 @@ from typing import Any
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.angles import bearing_to_base, wrap
-from tamp.task.hand import DISC, HandModel, hand_half_angles
+from tamp.task.hand import DISC, hand_half_angles
 from tamp.task.slide import SlideTable, compute_tables, free_slide
 from tamp.task.walls import corridor_for, open_windows, wall_window_at
 

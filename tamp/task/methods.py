@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.baseline import plan_baseline
 from tamp.task.gaussian import plan_gaussian
 from tamp.task.geometry import Layout
-from tamp.task.hand import DISC, HandModel
+from tamp.task.hand import DISC
+from tamp.task.optimal import plan_optimal
 from tamp.task.plan import Plan
 from tamp.task.vfh import plan_vfh
 
@@ -27,8 +29,6 @@ class Method(Protocol):
 
 def _plan_optimal(scene: Scene, *, layout: Layout | None = None, hand: HandModel = DISC
                   ) -> Plan:
-    from tamp.task.optimal import plan_optimal
-
     return plan_optimal(scene, layout=layout, hand=hand)
 
 

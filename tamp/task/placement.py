@@ -29,10 +29,11 @@ from enum import StrEnum
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene, SceneError, SceneObject
 from tamp.task.angles import bearing_to_base, wrap
 from tamp.task.geometry import Layout, free_intervals
-from tamp.task.hand import DISC, HandModel, hand_hits_along
+from tamp.task.hand import DISC, hand_hits_along
 from tamp.task.plan import Plan
 from tamp.task.walls import leaves_between_walls
 

@@ -18,10 +18,10 @@ from __future__ import annotations
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG
 from tamp.task.clearing import hand_clearing
-from tamp.task.hand import HandModel
 from tamp.task.push import Push, PushOptions, candidate_pushes
 
 __all__ = ["PushKey", "RoundOrder", "is_refused", "push_key", "ranked_pushes", "round_order"]

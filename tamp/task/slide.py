@@ -42,8 +42,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from tamp.core.hand import HandModel
 from tamp.task.angles import bearing_to_base, cone_steps, points_out, wrap
-from tamp.task.hand import HandModel, hand_half_angles
+from tamp.task.hand import hand_half_angles
 from tamp.task.walls import open_windows, wall_window_at
 
 __all__ = ["BATCH_LIMIT", "DIRECTION_STEP_DEG", "DISTANCES", "EXIT_INSET", "Slide", "SlideLayout",

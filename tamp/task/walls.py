@@ -13,8 +13,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tamp.core.hand import HandModel
 from tamp.scene import Scene
-from tamp.task.hand import HandModel
 
 __all__ = ["corridor_for", "leaves_between_walls", "open_windows", "wall_window_at"]
 
