@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -186,3 +187,52 @@ def test_no_modules_import_each_other_round_a_circle() -> None:
         if v not in index:
             visit(v)
     assert not circles, f"modules that import each other: {circles}"
+
+
+# -- the layer table (docs/design.md, "Layers") ---------------------------------------------------
+
+#: Every package and top-level module of ``tamp``, lowest layer first: each may import only
+#: what stands in a lower layer (and itself).
+LAYERS = (
+    ("tamp.limits", "tamp.paths", "tamp.outputs", "tamp.overlaps", "tamp.core"),
+    ("tamp.jsonfile", "tamp.robots"),
+    ("tamp.scene",),
+    ("tamp.meshes", "tamp.task", "tamp.motion"),
+    ("tamp.scenario", "tamp.sim", "tamp.generator", "tamp.viz"),
+    ("tamp.executor",),
+    ("tamp.bench",),
+    ("tamp.cli", "tamp"),
+)
+LAYER_OF = {name: k for k, names in enumerate(LAYERS) for name in names}
+
+
+def _unit(module: str) -> str:
+    """The package or top-level module of ``module`` (``tamp.task.vfh`` -> ``tamp.task``)."""
+    return ".".join(module.split(".")[:2])
+
+
+_graph = functools.cache(import_graph)  # read once for the tests below
+
+
+def test_every_module_stands_in_the_layer_table() -> None:
+    missing = {_unit(m) for m in _graph()} - LAYER_OF.keys()
+    assert not missing, f"{sorted(missing)} belong to no layer of LAYERS"
+
+
+def upward(module: str, graph: dict[str, set[str]]) -> set[str]:
+    """What ``module`` imports from its own layer or above, outside its own package."""
+    own = LAYER_OF[_unit(module)]
+    return {m for m in graph[module] if _unit(m) != _unit(module) and LAYER_OF[_unit(m)] >= own}
+
+
+def test_the_layer_rule_sees_an_import_sideways_or_up() -> None:
+    graph = {"tamp.scene": {"tamp.scenario", "tamp.limits"}, "tamp.sim.world": {"tamp.viz",
+                                                                                "tamp.sim.ik"}}
+    assert upward("tamp.scene", graph) == {"tamp.scenario"}
+    assert upward("tamp.sim.world", graph) == {"tamp.viz"}, "same layer, another package"
+
+
+@pytest.mark.parametrize("module", sorted(_graph()))
+def test_every_module_imports_only_lower_layers(module: str) -> None:
+    up = upward(module, _graph())
+    assert not up, f"{module} (layer {LAYER_OF[_unit(module)]}) imports {sorted(up)}"

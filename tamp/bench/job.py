@@ -44,7 +44,7 @@ from typing import Any
 
 from tamp.core.hand import HandKind
 from tamp.executor.actions import RecoveryKind
-from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, hand_for
+from tamp.executor.hand import EPISODE_HAND, hand_for
 from tamp.generator import GeneratorOptions, generate
 from tamp.scenario import load_scene
 from tamp.scene import Scene
@@ -136,8 +136,8 @@ class Job:
     budget: str = "count"
 
     def __post_init__(self) -> None:
-        if self.hand is not None and self.hand not in HAND_KINDS:
-            raise ValueError(f"unknown hand {self.hand!r} (known: {', '.join(HAND_KINDS)})")
+        if self.hand is not None:
+            HandKind.parse(self.hand)
         if self.budget not in ("count", "wall"):
             raise ValueError(f"budget must be count or wall, got {self.budget!r}")
         if self.scene_file is not None and (self.n != len(self.scene_file.scene.objects)

@@ -27,6 +27,15 @@ class HandKind(StrEnum):
     DISC = "disc"
     ROBOT = "robot"
 
+    @classmethod
+    def parse(cls, value: str) -> HandKind:
+        """The kind called ``value``; ValueError naming the known ones otherwise."""
+        try:
+            return cls(value)
+        except ValueError:
+            known = ", ".join(k.value for k in cls)
+            raise ValueError(f"unknown hand {value!r} (known: {known})") from None
+
 
 @dataclass(frozen=True)
 class HandModel:

@@ -37,6 +37,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from tamp.core.hand import HandKind
 from tamp.core.pose import tilt_deg
 from tamp.executor.actions import (
     ActionKind,
@@ -93,7 +94,7 @@ class _Episode:
         self.interpreter = SegmentInterpreter(world, self.controller)
         hand = options.robot_hand(self.scene0.robot.model)
         self.policy_options = replace(options.policy, hand=hand)
-        self.task_hand = DISC if options.plan_hand == "disc" else hand
+        self.task_hand = DISC if options.plan_hand == HandKind.DISC else hand
         # the policy plans a neighbour chain and in-shelf spots for the same hand
         self.plan_for = functools.partial(self.method, hand=self.task_hand)
         arm = Arm(planning, options.motion, np.random.default_rng(options.seed))

@@ -24,11 +24,10 @@ from tamp.robots.hand import hand_model
 from tamp.task.angles import SEARCH_CONE_DEG
 from tamp.task.hand import DISC, PRESHAPED
 
-__all__ = ["EPISODE_HAND", "HAND_KINDS", "hand_for", "robot_hand"]
+__all__ = ["EPISODE_HAND", "hand_for", "robot_hand"]
 
 #: The hand models a plan can be made for: :class:`~tamp.core.hand.HandKind`'s members, as a
 #: tuple for membership tests of plain strings (``"disc" in HandKind`` raises before Python 3.12).
-HAND_KINDS: tuple[HandKind, ...] = tuple(HandKind)
 #: The hand episodes plan for unless told (``tamp run``, ``tamp demo``, the episode benches).
 EPISODE_HAND = HandKind.ROBOT
 
@@ -60,8 +59,4 @@ def _fitted(model: str) -> HandModel:
 def hand_for(kind: str, model: str) -> HandModel:
     """The hand model called ``kind`` (a :class:`~tamp.core.hand.HandKind`, or its value) for
     robot ``model``."""
-    if kind == HandKind.DISC:
-        return DISC
-    if kind == HandKind.ROBOT:
-        return robot_hand(model)
-    raise ValueError(f"unknown hand {kind!r} (known: {', '.join(HAND_KINDS)})")
+    return DISC if HandKind.parse(kind) == HandKind.DISC else robot_hand(model)

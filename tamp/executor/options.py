@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tamp.core.hand import HandModel
+from tamp.core.hand import HandKind, HandModel
 from tamp.executor.arm import MotionSettings
-from tamp.executor.hand import EPISODE_HAND, HAND_KINDS, robot_hand
+from tamp.executor.hand import EPISODE_HAND, robot_hand
 from tamp.executor.policy import PolicyOptions
 from tamp.executor.push_policy import PushPolicyOptions
 
@@ -39,7 +39,7 @@ class EpisodeOptions:
         is reported as disturbed.
     faults : tuple[int, int]
         ``(ik, planner)`` failures to inject (see :class:`~tamp.executor.pick.Faults`).
-    plan_hand : {"disc", "robot"}
+    plan_hand : HandKind
         The hand the task layer plans for: the paper's disc, or the robot hand's footprint
         (the one the executor checks with, :attr:`hand`).
     hand : HandModel | None
@@ -65,14 +65,13 @@ class EpisodeOptions:
     disturbance_m: float = 0.01
     disturbance_deg: float = 10.0
     faults: tuple[int, int] = (0, 0)
-    plan_hand: str = EPISODE_HAND
+    plan_hand: HandKind = EPISODE_HAND
     hand: HandModel | None = None
     hand_radius: float | None = None
     pushes: PushPolicyOptions = field(default_factory=PushPolicyOptions)
 
     def __post_init__(self) -> None:
-        if self.plan_hand not in HAND_KINDS:
-            raise ValueError(f"unknown hand {self.plan_hand!r} (known: {', '.join(HAND_KINDS)})")
+        object.__setattr__(self, "plan_hand", HandKind.parse(self.plan_hand))
 
     def robot_hand(self, model: str) -> HandModel:
         """The robot hand's footprint for robot ``model``."""
