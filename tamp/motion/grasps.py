@@ -33,7 +33,7 @@ most ``max_backoff``), and the object is held that much nearer the fingertips
 (:attr:`GraspPoses.backoff`; at the largest backoff the fingertips still reach the object's
 axis). Without a scene there is no back wall. A caller may ask for a backoff of its own
 (``min_backoff``): the executor stops short so the fingertips pass in front of a neighbour
-standing just behind the object (:func:`tamp.executor.hand.grasp_backoff`).
+standing just behind the object (:func:`tamp.task.hand.grasp_backoff`).
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ def grasp_poses(centre_xy: ArrayLike, radius: float, height: float, phi: float,
         Default ``GraspOptions()``.
     min_backoff : float
         Stop at least this short of the object's axis (m), e.g. so the fingertips pass in
-        front of a neighbour behind the object (:func:`tamp.executor.hand.grasp_backoff`).
+        front of a neighbour behind the object (:func:`tamp.task.hand.grasp_backoff`).
         The back wall may ask for more; the total never exceeds ``options.max_backoff``.
 
     Returns
