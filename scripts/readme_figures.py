@@ -41,18 +41,19 @@ def _frames(gif: Path) -> tuple[list[Image.Image], list[int]]:
 
 
 def shrink_gif(source: Path, target: Path, every: int) -> int:
-    """Keep every ``every``-th frame of ``source`` (the last one too); return the frame count."""
+    """Keep every ``every``-th frame of ``source``; return the frame count written."""
     frames, durations = _frames(source)
     kept, kept_ms = [], []
     for start in range(0, len(frames), every):
-        kept.append(frames[start])
+        kept.append(frames[min(start + every, len(frames)) - 1])  # the group's last: the end shows
         kept_ms.append(sum(durations[start:start + every]))
     kept_ms[-1] += 1500  # linger on the last frame: the target is out
     palette = [f.quantize(128, method=Image.Quantize.MEDIANCUT) for f in kept]
     target.parent.mkdir(parents=True, exist_ok=True)
     palette[0].save(target, format="GIF", save_all=True, append_images=palette[1:],
                     duration=kept_ms, loop=0, optimize=True)
-    return len(kept)
+    with Image.open(target) as written:  # PIL merges identical neighbours: count what is there
+        return written.n_frames
 
 
 def main() -> int:
@@ -70,7 +71,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="readme-figures-") as scratch:
         demo = Path(scratch) / "demo"
         # the CLI of this checkout, as `tamp demo` (python -m tamp.cli is the same entry point)
-        command = [sys.executable, "-m", "tamp.cli", "demo", "--out", str(demo), "--size", *map(str, args.size)]
+        command = [sys.executable, "-m", "tamp.cli", "demo", "--out", str(demo),
+                   "--size", *map(str, args.size)]
         if args.kinematic:
             command.append("--kinematic")
         print("$ tamp", " ".join(command[3:]), flush=True)
