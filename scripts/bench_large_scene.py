@@ -9,7 +9,8 @@ that peaks do not mix:
 
 Peak memory is the process's peak resident set (``ru_maxrss``), and beside it the increase
 over the same process after its imports (the interpreter, numpy and tamp take ~40 MB before
-any scene exists). The README's target: loading 10,000 objects in under 2 s and 300 MB.
+any scene exists). The target (docs/benchmarks.md, "Large scenes"): loading 10,000 objects in
+under 2 s and 300 MB.
 
 Usage::
 
