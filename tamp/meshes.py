@@ -59,9 +59,17 @@ def load_mesh(path: Path, where: str) -> tuple[np.ndarray, np.ndarray]:
     import trimesh  # only mesh scenes pay for it
 
     try:
-        mesh = trimesh.load(path, force="mesh")
+        # unprocessed first: processing drops non-finite vertices (and their faces) silently
+        mesh = trimesh.load(path, force="mesh", process=False)
+        raw = np.asarray(mesh.vertices, dtype=float).reshape(-1, 3)
+        if not np.isfinite(raw).all():
+            raise refuse(f"holds non-finite vertices (the first is vertex "
+                         f"{int(np.flatnonzero(~np.isfinite(raw).all(axis=1))[0]) + 1})")
+        mesh.process()  # what trimesh.load does by default: merge duplicate vertices
         vertices = np.asarray(mesh.vertices, dtype=float).reshape(-1, 3)
         faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+    except SceneError:
+        raise
     except Exception as exc:  # noqa: BLE001 - trimesh raises many types for unreadable files
         raise refuse(f"cannot read mesh: {type(exc).__name__}: {str(exc)[:80]}") from None
     if len(vertices) < 4 or len(faces) < 1:

@@ -28,7 +28,8 @@ fire first at run time depends on the episode, so this is the one order known at
   (:func:`conflict`, for the executor to call);
 - an ``appear`` brings a new id (neither a scene object nor an earlier appearance) and a valid
   object (the scene's size ranges, a readable mesh);
-- ``move`` and ``remove`` name an object of the scene or an earlier appearance;
+- ``move`` and ``remove`` name an object of the scene or an earlier appearance, that no
+  earlier event removed (an object is removed once);
 - an event must be able to fire: ``after_relocation`` at most the number of obstacles there
   can be (the scene's objects but the target, plus every appearance), ``at_time_s`` below
   :data:`tamp.limits.MAX_EVENT_TIME_S`.
@@ -53,6 +54,7 @@ import numpy as np
 from tamp import limits
 from tamp.meshes import check_meshes
 from tamp.outputs import write_text
+from tamp.robots.registry import available_robots
 from tamp.scene import (
     OVERLAP_TOLERANCE,
     Scene,
@@ -218,7 +220,8 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file; raise :class:`~tamp.scene.SceneError` naming the file.
 
     A scenario file loads as its scene, with its events validated too (:meth:`Scenario.load`).
-    Mesh files are checked (:func:`tamp.meshes.check_meshes`), relative paths resolved from the
+    The robot model must be one the registry knows (:func:`check_robot`). Mesh files are
+    checked (:func:`tamp.meshes.check_meshes`), relative paths resolved from the
     file's folder.
     """
     path = Path(path)
@@ -234,8 +237,17 @@ def load_scene(path: str | Path) -> Scene:
 def finish_loading(scene: Scene, path: Path) -> Scene:
     """``scene`` as loaded from ``path``: its source folder set and its meshes checked."""
     scene = replace(scene, source_dir=path.resolve().parent)
+    check_robot(scene)
     check_meshes(scene)
     return scene
+
+
+def check_robot(scene: Scene) -> None:
+    """Refuse a ``robot.model`` the robot registry does not know (one line, the known ones)."""
+    known = available_robots()
+    if scene.robot.model not in known:
+        raise SceneError(f"robot.model: unknown robot {shown(scene.robot.model)}; known "
+                         f"robots: {', '.join(known) or '(none)'}")
 
 
 def events_not_fired(scenario: Scenario, applied: Sequence[str]) -> tuple[Event, ...]:
@@ -381,7 +393,8 @@ class _World:
 
     def apply(self, event: Event, where: str) -> None:
         if event.action == EventAction.REMOVE:
-            self.present.pop(event.object_id, None)
+            if self.present.pop(event.object_id, None) is None:
+                raise SceneError(f"{where}: {event.object_id!r} is removed by an earlier event")
             return
         if event.action == EventAction.MOVE:
             assert event.to is not None
@@ -436,7 +449,7 @@ def _parse_event(raw: Any, k: int, world: _World) -> Event:
         if isinstance(new_id, str) and new_id in world.known:
             raise SceneError(f"{where}: appearing id {shown(raw['appear']['id'])} is already "
                              "in use")
-        new_object = parse_object(raw["appear"], k)
+        new_object = parse_object(raw["appear"], k, where=f"{where}.appear")
         return Event(EventAction.APPEAR, new_object.id, after, at_s, new_object=new_object)
     if "to" in raw and action != "move":
         raise SceneError(f"{where}: \"to\" belongs to a move")

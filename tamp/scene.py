@@ -265,7 +265,7 @@ def text_value(value: Any, where: str, limit: int, *, empty: bool = False) -> st
 def _check_keys(d: Mapping[str, Any], allowed: set[str], required: set[str], where: str) -> None:
     unknown = sorted(set(d) - allowed)
     if unknown:
-        raise SceneError(f"{where}: unknown key {unknown[0]!r}")
+        raise SceneError(f"{where}: unknown key {shown(unknown[0])}")
     missing = sorted(required - set(d))
     if missing:
         raise SceneError(f"{where}: missing required key {missing[0]!r}")
@@ -321,9 +321,13 @@ def _parse(data: Any) -> Scene:
                  safety_margin=_number(top["safety_margin"], "safety_margin"), name=name)
 
 
-def parse_object(raw: Any, k: int) -> SceneObject:
-    """Parse the k-th entry of a scene's ``objects`` list (validated with its scene)."""
-    where = f"objects[{k}]"
+def parse_object(raw: Any, k: int, where: str | None = None) -> SceneObject:
+    """Parse the k-th entry of a scene's ``objects`` list (validated with its scene).
+
+    ``where`` names the entry in messages instead (default ``objects[k]``), e.g.
+    ``events[0].appear`` for an object a scenario event brings.
+    """
+    where = f"objects[{k}]" if where is None else where
     d = _mapping(raw, where)
     _check_keys(d, _OBJECT_KEYS, {"id", "x", "y", "radius"}, where)
     oid = text_value(d["id"], f"{where}.id", limits.MAX_ID_CHARS)
@@ -409,8 +413,9 @@ def _validate(scene: Scene) -> None:
                 or o.y - o.radius < 0.0 or o.y + o.radius > shelf.depth):
             raise SceneError(f"{where} at ({o.x}, {o.y}) with radius {o.radius} lies outside "
                              f"the shelf (0..{shelf.width} x 0..{shelf.depth})")
-        if o.height > shelf.height:
-            raise SceneError(f"{where} is {o.height} m tall, above the shelf ceiling "
+        tall = standing_height(o)
+        if tall > shelf.height:
+            raise SceneError(f"{where} is {tall:g} m tall, above the shelf ceiling "
                              f"({shelf.height} m)")
     if len(scene.objects) > limits.MAX_OBJECTS:
         raise SceneError(f"{len(scene.objects):,} objects (limit {limits.MAX_OBJECTS:,})")
@@ -419,12 +424,24 @@ def _validate(scene: Scene) -> None:
     _check_overlaps(scene.objects)
 
 
+def standing_height(o: SceneObject) -> float:
+    """How tall ``o`` stands (m): a box its own ``2 * half_extents.z`` (the simulator builds
+    it so) when that is more than ``height``; otherwise ``height``. A mesh's own height is
+    checked against the ceiling with its file (:func:`tamp.meshes.check_meshes`)."""
+    if o.shape == "box" and o.half_extents is not None:
+        return max(o.height, 2.0 * o.half_extents[2])
+    return o.height
+
+
 def _validate_shape(o: SceneObject, where: str) -> None:
     if not isinstance(o.shape, str) or o.shape not in SHAPES:
         raise SceneError(f"{where}: unknown shape {o.shape!r} (expected one of "
                          f"{', '.join(SHAPES)})")
     if o.mesh is not None and not isinstance(o.mesh, str):
         raise SceneError(f"{where}: mesh must be a file path string")
+    if o.mesh is not None and o.shape != "mesh":
+        raise SceneError(f"{where}: a {o.shape} has no mesh file (\"mesh\" belongs to shape "
+                         "\"mesh\")")
     if o.shape == "mesh" and o.mesh is None:
         raise SceneError(f"{where}: a mesh needs a mesh file path")
     if o.shape == "box" and o.half_extents is None:

@@ -47,8 +47,8 @@ def test_a_plain_scene_file_loads_as_a_scenario_without_events(tmp_path: Path) -
 
 
 def test_events_are_due_by_relocation_count_or_by_simulated_time() -> None:
-    by_count, by_time = scenario({"after_relocation": 1, "remove": "o0"},
-                                 {"at_time_s": 10.0, "remove": "o0"}).events
+    (by_count,) = scenario({"after_relocation": 1, "remove": "o0"}).events
+    (by_time,) = scenario({"at_time_s": 10.0, "remove": "o0"}).events
     assert not by_count.due(0, 100.0) and by_count.due(1, 0.0)
     assert not by_time.due(5, 9.9) and by_time.due(0, 10.0)
 
@@ -95,9 +95,9 @@ def test_an_unreadable_or_malformed_file_is_refused_with_its_path(tmp_path: Path
 def test_events_that_did_not_fire_are_named_one_for_one() -> None:
     from tamp.scenario import events_not_fired
 
-    story = scenario({"after_relocation": 1, "remove": "o0"},
-                     {"at_time_s": 10.0, "remove": "o0"},
-                     {"at_time_s": 10.0, "remove": "o0"})
+    story = scenario({"after_relocation": 1, "move": "o0", "to": [0.1, 0.4]},
+                     {"at_time_s": 10.0, "move": "o0", "to": [0.1, 0.4]},
+                     {"at_time_s": 10.0, "move": "o0", "to": [0.1, 0.4]})
     applied = [story.events[1].describe()]
     assert events_not_fired(story, applied) == (story.events[0], story.events[2])
     assert events_not_fired(story, [e.describe() for e in story.events]) == ()
