@@ -22,12 +22,13 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
+from tamp import limits
 from tamp.core.hand import HandKind
 from tamp.executor.hand import EPISODE_HAND
 from tamp.outputs import FIGURE_FORMATS, check_file, check_folder
 from tamp.paths import DEFAULT_SCENE
 from tamp.scenario import load_scene
-from tamp.scene import Scene, SceneError
+from tamp.scene import Scene, SceneError, shown
 from tamp.task.methods import METHODS, plan
 
 log = logging.getLogger("tamp")
@@ -41,13 +42,35 @@ _METHOD_HELP = ("Task-layer method: vfh (modified VFH+, the paper), baseline (st
                 "gaussian (density) or optimal (fewest relocations).")
 
 
+#: The longest line ``tamp: ...`` an error or warning prints (characters).
+MAX_MESSAGE_CHARS = 500
+
+
+def one_line(message: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``message`` on one line of at most ``limit`` characters.
+
+    Whitespace runs become one space; a longer line keeps its head (the path or option the
+    user typed comes first) and its tail (what is wrong), cut in between with `` ... ``.
+    """
+    text = " ".join(str(message).split())
+    if len(text) <= limit:
+        return text
+    tail = limit // 3
+    return f"{text[:limit - tail - 5]} ... {text[-tail:]}"
+
+
+def _error(message: str) -> None:
+    """Print ``tamp: <message>`` on stderr, one line (:func:`one_line`)."""
+    click.echo(one_line(f"tamp: {message}"), err=True)
+
+
 class UserError(click.ClickException):
     """An error caused by the input, shown as ``tamp: <message>`` with exit code 2."""
 
     exit_code = EXIT_USER_ERROR
 
     def show(self, file: Any = None) -> None:
-        click.echo(f"tamp: {self.format_message()}", err=True)
+        _error(self.format_message())
 
 
 def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -61,7 +84,7 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
             if isinstance(exc, OSError) and exc.filename is not None:
                 message = f"{exc.filename}: {exc.strerror}"
-            raise UserError(" ".join(str(message).split())) from None
+            raise UserError(one_line(message)) from None
 
     return wrapper
 
@@ -119,7 +142,7 @@ def _check_display(gui: bool) -> None:
 
 
 def _warn(message: str) -> None:
-    click.echo(f"tamp: warning: {message}", err=True)
+    _error(f"warning: {message}")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -137,8 +160,34 @@ def main(ctx: click.Context, verbose: bool) -> None:
     _set_verbose(ctx, verbose)
 
 
+_AREA_HELP = ("Object area width and depth (m); the shelf is 0.1 m wider and as deep. Default "
+              "0.5 0.5 (the paper's); more objects need more, e.g. --n 50 --area 1.2 1.2.")
+
+
+def _area_option(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``--area W D``, the same for ``gen`` and ``bench``."""
+    return click.option("--area", nargs=2, type=click.FloatRange(min=0.05, max=100.0),
+                        default=None, metavar="W D", help=_AREA_HELP)(fn)
+
+
+def _area_message(exc: SceneError) -> str:
+    """A generator's refusal, naming the option instead of the library's field."""
+    return str(exc).replace("GeneratorOptions.area", "the area (--area W D)")
+
+
+def _check_fits(n_values: tuple[int, ...], area: tuple[float, float] | None) -> None:
+    """Refuse, before any work, an object count ``tamp gen`` would refuse in ``area``."""
+    from tamp.generator import GeneratorOptions, check_fits
+
+    for n in n_values:
+        try:
+            check_fits(GeneratorOptions(n=n, **({"area": tuple(area)} if area else {})))
+        except SceneError as exc:
+            raise UserError(f"--n {n}: {_area_message(exc)}") from None
+
+
 @main.command(short_help="Generate a random scene (the paper's distribution).")
-@click.option("--n", "n", type=click.IntRange(1, 20_000), required=True,
+@click.option("--n", "n", type=click.IntRange(1, limits.MAX_OBJECTS), required=True,
               help="Number of objects, target included.")
 @click.option("--seed", type=click.IntRange(0), required=True,
               help="Random seed: the same seed gives the same scene.")
@@ -146,10 +195,7 @@ def main(ctx: click.Context, verbose: bool) -> None:
               help="Write the scene here instead of stdout.")
 @click.option("--target", "target_rule", type=click.Choice(["blocked", "deepest", "random"]),
               default="blocked", show_default=True, help="How the target is drawn.")
-@click.option("--area", nargs=2, type=click.FloatRange(min=0.05, max=100.0), default=None,
-              metavar="W D", help="Object area width and depth (m); the shelf is 0.1 m wider "
-                                  "and as deep. Default 0.5 0.5 (the paper's); more objects "
-                                  "need more, e.g. --n 50 --area 1.2 1.2.")
+@_area_option
 @verbose_option
 @user_errors
 def gen(n: int, seed: int, output: Path | None, target_rule: str,
@@ -164,8 +210,7 @@ def gen(n: int, seed: int, output: Path | None, target_rule: str,
     try:
         scene = generate(options, seed)
     except SceneError as exc:
-        raise UserError(str(exc).replace("GeneratorOptions.area", "the area (--area W D)")
-                        ) from None
+        raise UserError(_area_message(exc)) from None
     if output is None:
         click.echo(scene.to_json(), nl=False)
     else:
@@ -225,13 +270,13 @@ def plan_cmd(scenes: tuple[Path, ...], method: str, hand: str, as_json: bool) ->
             scene = load_scene(path)
             result = plan(scene, method, hand=_hand(hand, scene))
         except SceneError as exc:
-            click.echo(f"tamp: {' '.join(str(exc).split())}", err=True)  # one line, always
+            _error(str(exc))
             bad_input += 1
             continue
         except Exception as exc:  # noqa: BLE001 - one file's fault must not stop the batch
             log.debug("planning %s", path, exc_info=True)
-            click.echo(f"tamp: {path}: planning failed: {type(exc).__name__}: "
-                       f"{' '.join(str(exc).split())[:200]}", err=True)
+            _error(f"{path}: planning failed: {type(exc).__name__}: "
+                   f"{' '.join(str(exc).split())[:200]}")
             crashed += 1
             continue
         if as_json:
@@ -296,6 +341,14 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     draw_plan(scene, result, output, title=f"{scene.name} ({method}, {hand} hand)", hand=model,
               pushes=pushes)
     click.echo(f"wrote {output}")
+
+
+def _finite(_ctx: click.Context, param: click.Parameter, value: float | None
+            ) -> float | None:
+    """Refuse ``nan`` and ``inf``, which a range type lets through, naming the option."""
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"{value} is not a finite number of seconds", param=param)
+    return value
 
 
 def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
@@ -418,7 +471,7 @@ def _not_fired(scenario: Any, result: Any) -> list[str]:
 @click.option("--kinematic", is_flag=True, help="Teleport along the paths: no physics, except "
               "for pushes (a push has no honest kinematic model: it always steps physics).")
 @_budget_option
-@click.option("--time-limit", type=click.FloatRange(min=0.01),
+@click.option("--time-limit", type=click.FloatRange(min=0.01), callback=_finite,
               help="With --budget wall: OMPL budget per query (s, default 2); a failed query is "
                    "retried with 4x.")
 @click.option("--gui", is_flag=True, help="Open the pybullet window (needs a display).")
@@ -505,28 +558,41 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int
 
 
 def _seeds(seeds: int | None, seed_range: str | None, default: int = 10) -> range:
-    if seed_range is not None:
-        try:
-            first, last = (int(v) for v in seed_range.split(":"))
-        except ValueError:
-            raise UserError(f"--seed-range must look like A:B, got {seed_range!r}") from None
-        if last <= first:
-            raise UserError(f"--seed-range {seed_range}: B must be larger than A")
-        return range(first, last)
-    return range(seeds if seeds is not None else default)
+    """The seeds of ``--seeds K`` (0..K-1) or ``--seed-range A:B`` (A..B-1), never both.
+
+    Seeds are never negative, as ``--seeds`` and ``tamp gen --seed`` have it."""
+    if seed_range is None:
+        return range(seeds if seeds is not None else default)
+    if seeds is not None:
+        raise UserError("--seeds and --seed-range exclude each other: give one")
+    try:
+        first, last = (int(v) for v in seed_range.split(":"))
+    except ValueError:
+        raise UserError(f"--seed-range must look like A:B, got {shown(seed_range)}") from None
+    if first < 0:
+        raise UserError(f"--seed-range {seed_range}: seeds must not be negative (A >= 0)")
+    if last <= first:
+        raise UserError(f"--seed-range {seed_range}: B must be larger than A")
+    return range(first, last)
 
 
 def _bench_jobs(ctx: click.Context, n_values: tuple[int, ...], seeds: range,
                 methods: tuple[str, ...], mode: str, scenes_dir: Path | None,
-                hand: str | None = None, budget: str = "count") -> list[Any]:
-    """The jobs of a ``tamp bench`` call; every scene file is validated before any runs."""
+                hand: str | None = None, budget: str = "count",
+                area: tuple[float, float] | None = None) -> list[Any]:
+    """The jobs of a ``tamp bench`` call; every scene file is validated, and every generated
+    count checked against its area, before any runs."""
     from tamp.bench.job import Job, scene_files
 
     if scenes_dir is None:
-        return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand, budget=budget)
+        _check_fits(n_values, area)
+        return [Job(n=n, seed=seed, method=m, mode=mode, hand=hand, budget=budget,
+                    area=None if area is None else tuple(area))
                 for n in n_values for seed in seeds for m in methods]
     if ctx.get_parameter_source("n_values") is ParameterSource.COMMANDLINE:
         raise UserError("--n and --scenes exclude each other: a scene file fixes its N")
+    if area is not None:
+        raise UserError("--area and --scenes exclude each other: a scene file fixes its shelf")
     return [Job.from_file(f, seed, m, mode, hand, budget) for f in scene_files(scenes_dir)
             for seed in seeds for m in methods]
 
@@ -561,7 +627,7 @@ class _ListOptions(click.Command):
 
 
 @main.command(cls=_ListOptions, short_help="Run every method on the same seeded instances.")
-@click.option("--n", "n_values", type=click.IntRange(2), multiple=True,
+@click.option("--n", "n_values", type=click.IntRange(2, limits.MAX_OBJECTS), multiple=True,
               default=(4, 6, 8, 10), show_default=True,
               help="Object counts: --n 4 6 8 (or the flag repeated).")
 @click.option("--scenes", "scenes_dir", type=click.Path(file_okay=False, path_type=Path),
@@ -569,7 +635,9 @@ class _ListOptions(click.Command):
                    "instances; the seeds then only seed the episodes (default: seed 0).")
 @click.option("--seeds", type=click.IntRange(1),
               help="Seeds 0..K-1 per N or scene file (default 10; 1 with --scenes).")
-@click.option("--seed-range", help="Seeds A..B-1 per N or scene file, as A:B.")
+@click.option("--seed-range", help="Seeds A..B-1 per N or scene file, as A:B (A >= 0; not "
+              "with --seeds).")
+@_area_option
 @click.option("--methods", "methods", type=click.Choice(list(METHODS)), multiple=True,
               default=("vfh", "baseline", "gaussian", "optimal"), show_default=True,
               help="Methods: --methods vfh baseline (or the flag repeated).")
@@ -593,22 +661,24 @@ class _ListOptions(click.Command):
 @click.pass_context
 @user_errors
 def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None,
-          seeds: int | None, seed_range: str | None, methods: tuple[str, ...], mode: str,
-          budget: str, workers: int, cluster: str | None, out_dir: Path, resume: bool,
-          hand: str | None) -> None:
+          seeds: int | None, seed_range: str | None, area: tuple[float, float] | None,
+          methods: tuple[str, ...], mode: str, budget: str, workers: int, cluster: str | None,
+          out_dir: Path, resume: bool, hand: str | None) -> None:
     """Run every method on the same seeded instances; append JSONL; write the reports.
 
     Ctrl-C stops launching episodes and lets the running ones finish; a second Ctrl-C ends
     them. Every finished record stays in DIR/episodes.jsonl (exit 130); the same command
     resumes. One bench at a time may write a folder.
     """
-    from tamp.bench.report import write_reports
+    from tamp.bench.report import check_reports, write_reports
     from tamp.bench.runner import BatchInterrupted, run_batch
 
     check_folder(out_dir, "--out")
+    check_reports(out_dir, "--out")
     # One episode per scene file unless asked: a file is one instance, not a distribution.
     seed_values = _seeds(seeds, seed_range, default=1 if scenes_dir is not None else 10)
-    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir, hand, budget)
+    jobs = _bench_jobs(ctx, n_values, seed_values, methods, mode, scenes_dir, hand, budget,
+                       area)
     backend = None
     if cluster is not None:
         from tamp.bench.cluster import DaskBackend
@@ -619,9 +689,9 @@ def bench(ctx: click.Context, n_values: tuple[int, ...], scenes_dir: Path | None
         finished = _drain(run_batch(jobs, out, workers=workers, resume=resume, backend=backend,
                                     warn=_warn))
     except BatchInterrupted as stopped:
-        click.echo(f"tamp: interrupted: {stopped.kept} finished episodes kept in {out} "
-                   f"({stopped.new} new, {stopped.left} not run); run the same command again "
-                   "to resume", err=True)
+        _error(f"interrupted: {stopped.kept} finished episodes kept in {out} "
+               f"({stopped.new} new, {stopped.left} not run); run the same command again "
+               "to resume")
         sys.exit(EXIT_INTERRUPTED)
     md, table = write_reports(out_dir, warn=lambda message: None)  # warned once above
     click.echo(f"{finished} new episodes ({len(jobs)} requested) in {out}; reports: {md}, "
@@ -643,16 +713,19 @@ def _drain(records: Any) -> int:
 @verbose_option
 @user_errors
 def report(out_dir: Path) -> None:
-    """Regenerate DIR/summary.md and DIR/summary.csv from DIR/episodes.jsonl alone.
+    """Regenerate the reports of DIR from DIR/episodes.jsonl alone: summary.md, summary.csv
+    and the figures fig_<metric>_<mode>.png and .svg (each replaced whole).
 
-    Lines that are not valid records, and repeated keys (the first counts), are skipped with
-    a one-line warning; the rest is reported. Existing symbolic links among the outputs are
-    replaced, never followed.
+    Lines that are not valid records (a field missing, of the wrong type or impossible, such
+    as more relocations than obstacles), and repeated keys (the first counts), are skipped
+    with a one-line warning; the rest is reported. Existing symbolic links among the outputs
+    are replaced, never followed.
     """
-    from tamp.bench.report import write_reports
+    from tamp.bench.report import check_reports, write_reports
 
     if not out_dir.is_dir():
         raise UserError(f"{out_dir}: not a directory")
+    check_reports(out_dir)
     md, table = write_reports(out_dir, warn=_warn)
     click.echo(f"wrote {md} and {table}")
 

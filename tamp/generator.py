@@ -294,3 +294,17 @@ def _choose_target(options: GeneratorOptions, scene: Scene,
     if not candidates:
         return None
     return candidates[int(rng.integers(len(candidates)))]
+
+
+def check_fits(options: GeneratorOptions) -> None:
+    """Refuse, before any drawing, ``options.n`` objects that cannot fit in ``options.area``.
+
+    What :func:`generate` checks first; for callers (``tamp gen``, ``tamp bench``) that must
+    refuse an impossible request before starting any work.
+
+    Raises
+    ------
+    SceneError
+        The footprints would exceed the densest packing of the area.
+    """
+    _check_fits(options)

@@ -29,7 +29,7 @@ def check_folder(folder: Path, option: str, named: Path | None = None) -> Path:
     ----------
     folder : Path
     option : str
-        The command-line option that named it, for the message.
+        The command-line option that named it, for the message (empty: an argument).
     named : Path, optional
         What the option named, if not ``folder`` itself (a file in it).
 
@@ -39,7 +39,7 @@ def check_folder(folder: Path, option: str, named: Path | None = None) -> Path:
         Some part of it is a file (or a dangling link), or the nearest existing folder
         cannot be written.
     """
-    label = f"{option} {named if named is not None else folder}"
+    label = _label(option, named if named is not None else folder)
     probe = folder
     while not probe.exists():
         if probe.is_symlink():
@@ -61,7 +61,7 @@ def check_file(path: Path, option: str, formats: Sequence[str] = ()) -> Path:
     ----------
     path : Path
     option : str
-        The option that named it, for the message.
+        The option that named it, for the message (empty: an argument).
     formats : sequence of str
         Allowed suffixes (lower case, with the dot); empty: any.
 
@@ -71,13 +71,18 @@ def check_file(path: Path, option: str, formats: Sequence[str] = ()) -> Path:
         Unknown format, a directory at ``path``, or a folder that cannot hold it.
     """
     suffix = path.suffix.lower()
+    label = _label(option, path)
     if formats and suffix not in formats:
-        raise OutputError(f"{option} {path}: unknown format {suffix or '(no suffix)'} "
+        raise OutputError(f"{label}: unknown format {suffix or '(no suffix)'} "
                           f"(expected {', '.join(formats)})")
     if path.is_dir():
-        raise OutputError(f"{option} {path}: is a directory")
+        raise OutputError(f"{label}: is a directory")
     check_folder(path.parent, option, named=path)
     return path
+
+
+def _label(option: str, path: Path) -> str:
+    return f"{option} {path}" if option else str(path)
 
 
 def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
@@ -86,11 +91,20 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
     The temporary name keeps ``path``'s suffix (writers that infer the format from it work).
     An existing file or symbolic link at ``path`` is replaced, never followed; if ``write``
     raises, the temporary file is removed and ``path`` is left as it was.
+
+    Raises
+    ------
+    OSError
+        The folder cannot be made, or the file not written there: its ``filename`` is
+        ``path``, never the temporary file's name (which the user never asked for).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem[:40]}.", suffix=path.suffix,
-                                dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{path.stem[:40]}.", suffix=path.suffix,
+                                    dir=path.parent)
+    except OSError as exc:
+        raise _naming(exc, path) from None
     os.close(fd)
     tmp = Path(name)
     try:
@@ -99,10 +113,20 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> Path:
         os.umask(mask)
         os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would hide results from others
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise _naming(exc, path) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def _naming(exc: OSError, path: Path) -> OSError:
+    """``exc`` as an error of the same type about ``path`` (its temporary name replaced)."""
+    if exc.errno is None:
+        return exc
+    return type(exc)(exc.errno, exc.strerror, str(path))
 
 
 def write_text(path: Path, text: str) -> Path:

@@ -175,7 +175,9 @@ def damaged_copy(clean: Path, folder: Path) -> Path:
     first = json.loads(lines[0])
     wrong_types = dict(first, n="4", key="other|vfh|planar")
     escaping = dict(first, mode="x/../../escaped", key="esc|vfh|x/../../escaped")
-    duplicate = dict(first, relocations=99, success=not first["success"])
+    # a different record under the first one's key, with possible values (n = 4: at most 3)
+    duplicate = dict(first, relocations=3 - (first["relocations"] or 0),
+                     success=not first["success"])
     damaged = [lines[0], *DAMAGE[:5], *lines[1:], *DAMAGE[5:],
                json.dumps(wrong_types).encode(), json.dumps(escaping).encode(),
                json.dumps(duplicate).encode()]
@@ -212,6 +214,93 @@ def test_a_resume_on_a_damaged_file_repairs_its_tail_and_runs_only_what_is_missi
     assert len(after.records) == len(kept) + len(new) == len(jobs)
     assert not after.torn_tail and dirty.read_bytes().endswith(b"\n")
     assert after.records[:len(kept)] == kept, "the first record of a key still counts"
+
+
+#: Hand-edited records (planar, n = 4) with impossible values: the field, and its value.
+IMPOSSIBLE = [("relocations", 5), ("relocations", 4), ("relocations", -1), ("picks", 1e308),
+              ("picks", -2), ("picks", 2.5), ("picks_substituted", True),
+              ("recovery_push", float("nan")), ("execution_time_s", -3.0),
+              ("planning_time_s", -0.1), ("pushes", "3")]
+
+
+def test_report_skips_records_with_impossible_values_with_one_warning(tmp_path: Path) -> None:
+    clean = clean_batch(tmp_path / "clean")
+    md, csv = write_reports(clean.parent, plots=False)
+    lines = clean.read_bytes().splitlines()
+    first = json.loads(lines[0])
+    assert first["n"] == 4 and first["mode"] == "planar"
+    edited = [json.dumps(dict(first, key=f"edited-{k}|vfh|planar", **{name: value})).encode()
+              for k, (name, value) in enumerate(IMPOSSIBLE)]
+    dirty = tmp_path / "dirty"
+    dirty.mkdir()
+    (dirty / "episodes.jsonl").write_bytes(b"\n".join([*lines, *edited]) + b"\n")
+    result = CliRunner().invoke(main, ["report", str(dirty)])
+    assert result.exit_code == 0, result.output
+    (warning,) = result.stderr.splitlines()
+    assert warning.startswith("tamp: warning: ")
+    assert f"skipped {len(IMPOSSIBLE)} of its lines ({len(IMPOSSIBLE)} impossible values)" \
+        in warning
+    assert (dirty / "summary.md").read_text() == md.read_text()
+    assert (dirty / "summary.csv").read_text() == csv.read_text()
+
+
+def test_every_record_of_the_committed_results_is_possible() -> None:
+    results = Path(__file__).resolve().parents[1] / "docs" / "results"
+    for path in sorted(results.rglob("episodes.jsonl")):
+        found = load_records(path)
+        assert found.records and found.skipped == 0, found.warning(path)
+
+
+def test_an_episode_may_relocate_more_than_n_minus_1_but_not_more_than_it_picks() -> None:
+    from tamp.bench.records import impossible
+
+    record = {"key": "k|vfh|kinematic", "scene": "s", "n": 4, "seed": 0, "method": "vfh",
+              "mode": "kinematic", "success": True, "failure_reason": None,
+              "execution_time_s": 90.0, "planning_time_s": 3.0}
+    assert impossible(dict(record, relocations=4, picks=5)) is None, \
+        "an object put down inside the shelf may be picked again"
+    assert impossible(dict(record, relocations=5, picks=4)) == "relocations 5 exceed the 4 picks"
+    assert impossible(dict(record, mode="planar", relocations=4)) == \
+        "relocations 4 exceed the 3 obstacles"
+
+
+def test_a_resume_after_a_torn_line_warns_once_in_the_commands_format(tmp_path: Path) -> None:
+    out = tmp_path / "bench"
+    args = ["bench", "--n", "4", "--seeds", "2", "--methods", "vfh", "--workers", "1",
+            "--out", str(out)]
+    assert CliRunner().invoke(main, args).exit_code == 0
+    jsonl = out / "episodes.jsonl"
+    first = jsonl.read_bytes().splitlines()[0]
+    jsonl.write_bytes(first + b"\n" + first[:30])  # a killed writer's half line
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    warnings = [line for line in result.stderr.splitlines() if "warning" in line.lower()]
+    assert warnings == [f"tamp: warning: {jsonl}: skipped 1 of its lines (1 not JSON); kept 1 "
+                        "records; removed its torn last line"]
+    assert len(read_records(jsonl)) == 2
+
+
+def test_report_on_a_folder_whose_summary_is_a_directory_fails_before_any_work(
+        tmp_path: Path, monkeypatch) -> None:
+    import tamp.bench.report as report
+
+    clean = clean_batch(tmp_path / "bench")
+    (clean.parent / "summary.md").mkdir()
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the records were read before the outputs were checked")
+
+    monkeypatch.setattr(report, "load_records", no_work)
+    result = CliRunner().invoke(main, ["report", str(clean.parent)])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.splitlines() == [f"tamp: {clean.parent / 'summary.md'}: is a directory"]
+    assert not (clean.parent / "summary.csv").exists()
+
+
+def test_report_help_names_every_file_it_rewrites() -> None:
+    text = " ".join(CliRunner().invoke(main, ["report", "--help"]).output.split())
+    for name in ("summary.md", "summary.csv", "fig_<metric>_<mode>.png", ".svg"):
+        assert name in text, name
 
 
 def test_report_never_writes_through_a_symbolic_link(tmp_path: Path) -> None:

@@ -22,7 +22,8 @@ part of the key.
 
 Keys (what resume compares):
 
-- generated: ``gen-n{N}-s{seed}[-g{min_gap}]|{method}|{mode}``;
+- generated: ``gen-n{N}-s{seed}[-g{min_gap}][-a{W}x{D}]|{method}|{mode}`` (``-a``: an object
+  area other than the generator's default, ``tamp bench --area W D``);
 - scene file: ``{stem}#{digest}-s{seed}|{method}|{mode}``, ``digest`` the first 12 hex digits
   of the SHA-256 of the scene's canonical JSON. Renaming or moving the folder keeps the key;
   editing the scene changes it, so an edited scene is run again rather than silently skipped
@@ -118,6 +119,9 @@ class Job:
         Task-layer method and one of :data:`MODES`.
     min_gap : float
         Generator option (m); 0 for a scene file.
+    area : tuple[float, float] | None
+        Generator option: the object area's width and depth (m); ``None`` is the generator's
+        default (the paper's 0.5 x 0.5 m), and so is that area given (one key for both).
     scene_file : SceneFile | None
         The scene to run; ``None`` means the generated instance ``(n, seed, min_gap)``.
         Build file jobs with :meth:`from_file`, which fills ``n`` in.
@@ -134,16 +138,20 @@ class Job:
     scene_file: SceneFile | None = None
     hand: str | None = None
     budget: str = "count"
+    area: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.area is not None:
+            area = (float(self.area[0]), float(self.area[1]))
+            object.__setattr__(self, "area", None if area == GeneratorOptions.area else area)
         if self.hand is not None:
             HandKind.parse(self.hand)
         if self.budget not in ("count", "wall"):
             raise ValueError(f"budget must be count or wall, got {self.budget!r}")
         if self.scene_file is not None and (self.n != len(self.scene_file.scene.objects)
-                                            or self.min_gap):
+                                            or self.min_gap or self.area is not None):
             raise ValueError(f"job on {self.scene_file.name}: n must be its object count "
-                             f"({len(self.scene_file.scene.objects)}) and min_gap 0")
+                             f"({len(self.scene_file.scene.objects)}), min_gap 0 and no area")
 
     @classmethod
     def from_file(cls, scene_file: SceneFile, seed: int, method: str, mode: str,
@@ -173,7 +181,8 @@ class Job:
             instance = f"{self.scene_file.name}#{self.scene_file.digest}-s{self.seed}"
         else:
             gap = f"-g{self.min_gap:g}" if self.min_gap else ""
-            instance = f"gen-n{self.n}-s{self.seed}{gap}"
+            area = "" if self.area is None else f"-a{self.area[0]:g}x{self.area[1]:g}"
+            instance = f"gen-n{self.n}-s{self.seed}{gap}{area}"
         # A hand other than the mode's default is part of the key; the default keeps the keys
         # that files written before the hand model have. So is a wall-clock budget.
         default = Job(self.n, self.seed, self.method, self.mode).plan_hand
@@ -185,7 +194,12 @@ class Job:
         """The instance this job runs."""
         if self.scene_file is not None:
             return self.scene_file.scene
-        return generate(GeneratorOptions(n=self.n, min_gap=self.min_gap), self.seed)
+        return generate(self.generator_options(), self.seed)
+
+    def generator_options(self) -> GeneratorOptions:
+        """What a generated instance is drawn with (:func:`tamp.generator.generate`)."""
+        area = {} if self.area is None else {"area": self.area}
+        return GeneratorOptions(n=self.n, min_gap=self.min_gap, **area)  # type: ignore[arg-type]
 
 
 def versions() -> dict[str, str]:

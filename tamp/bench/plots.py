@@ -9,8 +9,23 @@ from tamp.bench.records import MODES
 from tamp.bench.summary import METHOD_ORDER, summarize
 from tamp.outputs import write_atomically
 
+#: Metric of each figure: the relocations always, the execution time in the episode modes.
+METRICS = ("relocations", "time")
+SUFFIXES = ("png", "svg")
+
 _COLOURS = {"baseline": "#8c8c8c", "gaussian": "#4c72b0", "vfh": "#dd8452",
             "optimal": "#55a868"}
+
+
+def figure_path(out_dir: Path, metric: str, mode: str, suffix: str) -> Path:
+    """Where the figure of ``metric`` in ``mode`` goes (``fig_<metric>_<mode>.<suffix>``)."""
+    return out_dir / f"fig_{metric}_{mode}.{suffix}"
+
+
+def figure_paths(out_dir: Path) -> list[Path]:
+    """Every figure :func:`write_plots` may write in ``out_dir``, whatever the records."""
+    return [figure_path(out_dir, metric, mode, suffix) for mode in MODES for metric in METRICS
+            for suffix in SUFFIXES if metric != "time" or mode != "planar"]
 
 
 def write_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
@@ -45,8 +60,8 @@ def write_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
             ax.set_ylabel(label)
             ax.set_title(f"{label}, mode {mode} (mean, std)")
             ax.legend(frameon=False)
-            for suffix in ("png", "svg"):
-                path = out_dir / f"fig_{metric}_{mode}.{suffix}"
+            for suffix in SUFFIXES:
+                path = figure_path(out_dir, metric, mode, suffix)
                 meta = {"Date": None} if suffix == "svg" else None
                 write_atomically(path, lambda tmp, fig=fig, suffix=suffix, meta=meta:
                                  fig.savefig(tmp, format=suffix, dpi=120, metadata=meta))

@@ -6,7 +6,13 @@ A damaged file is not bad input: reports and resumes go on with what is valid, a
 - not JSON (a torn line from a killed writer, garbage, non-UTF-8 bytes), or
 - JSON but not a record: not an object, or a field of :data:`FIELDS` missing or of the wrong
   type, a ``mode`` outside :data:`MODES`, or a ``key`` that does not end in
-  ``|{method}|{mode}``.
+  ``|{method}|{mode}``, or
+- a record with an impossible value (:func:`impossible`, hand-edited or from another tool):
+  a count (:data:`COUNTS`) that is not a non-negative integer, a negative or non-finite time,
+  more relocations than a run can make (planar: the ``n - 1`` obstacles, each relocated at
+  most once; an episode: its ``picks``, when recorded, as every relocation is a pick; an
+  episode may pick an object it put down inside the shelf again, so ``n - 1`` does not bound
+  it), or more substituted picks or slides than picks.
 
 **De-duplication rule:** the first valid record of a key counts; every later one with the same
 key is skipped as a duplicate. A bench never writes a key twice (it resumes from the keys
@@ -29,6 +35,10 @@ _log = logging.getLogger(__name__)
 MODES = ("planar", "kinematic", "physics")
 
 _NUMBER = (int, float)
+#: Optional count fields: where present and not null, each is a non-negative integer.
+COUNTS = ("picks", "picks_substituted", "slides", "pushes", "recoveries", "disturbed")
+#: Time fields: where not null, each is finite and not negative (s).
+TIMES = ("execution_time_s", "planning_time_s")
 #: Field -> (types allowed, may be null).
 FIELDS: dict[str, tuple[tuple[type, ...], bool]] = {
     "key": ((str,), False),
@@ -65,9 +75,35 @@ def is_record(value: Any) -> bool:
             return False
     if value["mode"] not in MODES or value["n"] < 1 or value["seed"] < 0:
         return False
-    if value["relocations"] is not None and value["relocations"] < 0:
-        return False
     return value["key"].endswith(f"|{value['method']}|{value['mode']}")
+
+
+def _count(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def impossible(record: dict[str, Any]) -> str | None:
+    """What makes a record (:func:`is_record`) impossible, or ``None`` (module docstring)."""
+    counts = [name for name in record
+              if name in COUNTS or name.startswith("recovery_")]
+    for name in counts:
+        if record[name] is not None and not _count(record[name]):
+            return f"{name} {record[name]!r} is not a count"
+    for name in TIMES:
+        if record[name] is not None and record[name] < 0:
+            return f"{name} {record[name]!r} is negative"
+    relocations, picks = record["relocations"], record.get("picks")
+    if relocations is not None:
+        if relocations < 0:
+            return f"relocations {relocations} is negative"
+        if record["mode"] == "planar" and relocations > record["n"] - 1:
+            return f"relocations {relocations} exceed the {record['n'] - 1} obstacles"
+        if record["mode"] != "planar" and picks is not None and relocations > picks:
+            return f"relocations {relocations} exceed the {picks} picks"
+    for name in ("picks_substituted", "slides"):
+        if picks is not None and record.get(name) is not None and record[name] > picks:
+            return f"{name} {record[name]} exceed the {picks} picks"
+    return None
 
 
 @dataclass(frozen=True)
@@ -78,7 +114,7 @@ class RecordFile:
     ----------
     records : tuple of dict
         In file order, one per key (the first).
-    not_json, not_records, duplicates : int
+    not_json, not_records, impossible, duplicates : int
         Lines skipped for each reason (blank lines are not counted).
     torn_tail : bool
         The file does not end with a newline (a writer was killed mid-line).
@@ -89,10 +125,11 @@ class RecordFile:
     not_records: int = 0
     duplicates: int = 0
     torn_tail: bool = False
+    impossible: int = 0
 
     @property
     def skipped(self) -> int:
-        return self.not_json + self.not_records + self.duplicates
+        return self.not_json + self.not_records + self.impossible + self.duplicates
 
     def warning(self, path: Path) -> str | None:
         """One line saying what was skipped, or ``None`` when nothing was."""
@@ -100,6 +137,7 @@ class RecordFile:
             return None
         parts = [f"{count} {what}" for count, what in
                  ((self.not_json, "not JSON"), (self.not_records, "not a record"),
+                  (self.impossible, "impossible values"),
                   (self.duplicates, "a duplicate key")) if count]
         return (f"{path}: skipped {self.skipped} of its lines ({', '.join(parts)}); "
                 f"kept {len(self.records)} records")
@@ -113,7 +151,7 @@ def load_records(path: Path) -> RecordFile:
     lines = data.split(b"\n")
     records: list[dict[str, Any]] = []
     seen: set[str] = set()
-    not_json = not_records = duplicates = 0
+    not_json = not_records = duplicates = bad_values = 0
     for raw in lines:
         if not raw.strip():
             continue
@@ -125,13 +163,17 @@ def load_records(path: Path) -> RecordFile:
         if not is_record(value):
             not_records += 1
             continue
+        if impossible(value) is not None:
+            bad_values += 1
+            continue
         if value["key"] in seen:
             duplicates += 1
             continue
         seen.add(value["key"])
         records.append(value)
     return RecordFile(records=tuple(records), not_json=not_json, not_records=not_records,
-                      duplicates=duplicates, torn_tail=bool(data) and not data.endswith(b"\n"))
+                      duplicates=duplicates, torn_tail=bool(data) and not data.endswith(b"\n"),
+                      impossible=bad_values)
 
 
 def read_records(path: Path) -> list[dict[str, Any]]:
@@ -143,22 +185,29 @@ def read_records(path: Path) -> list[dict[str, Any]]:
     return list(found.records)
 
 
-def repair_tail(path: Path) -> bool:
-    """Cut a torn last line off ``path`` (or end a complete one); return whether it changed.
+def repair_tail(path: Path) -> str | None:
+    """Cut a torn last line off ``path`` (or end a complete one); say what changed.
 
     Call it only while holding the file's lock (:mod:`tamp.bench.lock`). A last line without
     its newline is kept, newline added, if it is a valid record; otherwise it is half a
     record and is removed, so the next record appended starts on a line of its own.
+
+    Returns
+    -------
+    str or None
+        ``"ended its torn last line"`` or ``"removed its torn last line"`` (for the caller's
+        one warning about the file, :func:`tamp.bench.runner.run_batch`), ``None`` when the
+        file ended with a newline already.
     """
     if not path.exists():
-        return False
+        return None
     size = path.stat().st_size
     if not size:
-        return False
+        return None
     with path.open("r+b") as fh:
         fh.seek(max(0, size - 1))
         if fh.read(1) == b"\n":
-            return False
+            return None
         # Find the start of the last line, reading backwards in blocks.
         end, start = size, size
         while start > 0:
@@ -181,5 +230,4 @@ def repair_tail(path: Path) -> bool:
             fh.write(b"\n")
         else:
             fh.truncate(start)
-    _log.warning("%s: %s its torn last line", path, "ended" if complete else "removed")
-    return True
+    return f"{'ended' if complete else 'removed'} its torn last line"

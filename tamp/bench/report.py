@@ -18,10 +18,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from tamp.bench.plots import write_plots
+from tamp.bench.plots import figure_paths, write_plots
 from tamp.bench.records import load_records
 from tamp.bench.summary import METHOD_ORDER, method_label, summarize
-from tamp.outputs import write_text
+from tamp.outputs import check_file, write_text
 
 #: Lee et al., Table I: mean (std) over 10 instances per N (execution time in s).
 PAPER = {
@@ -148,6 +148,24 @@ def csv_text(records: list[dict[str, Any]]) -> str:
                          s["picks"],
                          "" if s["substituted"] is None else f"{s['substituted']:.4f}"])
     return buffer.getvalue()
+
+
+def report_paths(out_dir: Path) -> list[Path]:
+    """Every file :func:`write_reports` may write in ``out_dir``: the summaries, the figures."""
+    return [out_dir / "summary.md", out_dir / "summary.csv", *figure_paths(out_dir)]
+
+
+def check_reports(out_dir: Path, option: str = "") -> None:
+    """Check, before any work, that every report of ``out_dir`` can be written.
+
+    Raises
+    ------
+    tamp.outputs.OutputError
+        One of them is a directory, or the folder cannot hold them (``option`` names the
+        option that gave ``out_dir``; empty: an argument).
+    """
+    for path in report_paths(out_dir):
+        check_file(path, option)
 
 
 def write_reports(out_dir: Path, plots: bool = True,

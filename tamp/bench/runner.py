@@ -169,7 +169,8 @@ def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool 
     backend : Backend, optional
         Where to run the jobs, e.g. :class:`tamp.bench.cluster.DaskBackend`.
     warn : callable, optional
-        Gets one line when ``out`` has lines that are skipped (default: the log).
+        Gets one line when ``out`` has lines that are skipped, or a torn last line that is
+        repaired (default: the log): one warning about the file, in one format.
 
     Raises
     ------
@@ -183,8 +184,6 @@ def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool 
     out.parent.mkdir(parents=True, exist_ok=True)
     with exclusive(out.with_name(out.name + ".lock"), str(out)):
         found = load_records(out) if resume else None
-        if found is not None and found.warning(out):
-            (warn or _log.warning)(found.warning(out))
         done = {r["key"] for r in found.records} if found is not None else set()
         # One record per key: a key given twice (a repeated --n) would otherwise be run twice.
         todo = list({j.key: j for j in jobs if j.key not in done}.values())
@@ -193,7 +192,8 @@ def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool 
             if not resume:
                 out.unlink(missing_ok=True)
             else:
-                repair_tail(out)
+                _warn_once(found.warning(out) if found is not None else None,
+                           repair_tail(out), out, warn or _log.warning)
             bar = None
             if progress:
                 bar = tqdm(total=len(todo), unit="episode", dynamic_ncols=True)
@@ -216,6 +216,15 @@ def run_batch(jobs: Iterable[Job], out: Path, *, workers: int = 2, resume: bool 
                     bar.close()
         if stop.launching.is_set():
             raise BatchInterrupted(len(load_records(out).records), new, len(todo) - new, out)
+
+
+def _warn_once(skipped: str | None, repaired: str | None, out: Path,
+               warn: Callable[[str], None]) -> None:
+    """One line about a damaged ``out``: its skipped lines, then its repaired tail."""
+    if skipped and repaired:
+        warn(f"{skipped}; {repaired}")
+    elif skipped or repaired:
+        warn(skipped or f"{out}: {repaired}")
 
 
 @contextlib.contextmanager
