@@ -365,12 +365,15 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
 
 
 def _step_lines(k: int, step: Any) -> str:
-    """A step as printed the moment it is done: one line, then one per recovery."""
+    """A step as printed the moment it is done: one line, then a push's reason, then one line
+    per recovery."""
     if step.kind == "push":
         lines = [f"  step {k}: push {', '.join(step.pushed):<6} "
                  f"{step.push_distance * 1000:.0f} mm along "
                  f"{(step.approach_deg + 180.0) % 360.0:6.1f} deg  {step.duration_s:6.1f} s "
                  f"robot, {step.plan_time_s:5.2f} s planning"]
+        if step.reason:
+            lines.append(f"      reason: {step.reason}")
         lines += [f"      recovery {r.kind} ({r.object}): {r.detail}" for r in step.recoveries]
         return "\n".join(lines)
     what = "target" if step.is_target else f"-> {step.placed_in} " \

@@ -209,3 +209,34 @@ def test_gen_takes_fifty_objects_in_a_larger_area() -> None:
     assert result.exit_code == 0, result.output
     scene = Scene.from_json(result.stdout)
     assert len(scene.objects) == 50 and scene.shelf.depth == 1.2
+
+
+def _push_step(reason: str, recoveries: tuple = ()) -> object:
+    from tamp.executor.actions import ActionKind
+    from tamp.executor.result import Step
+
+    return Step(kind=ActionKind.PUSH, object="o7", is_target=False, approach_deg=100.0,
+                planned_deg=100.0, planner="rrt", plan_time_s=0.5, duration_s=12.0,
+                placed_at=None, recoveries=recoveries, pushed=("o7",), push_distance=0.03,
+                reason=reason)
+
+
+def test_a_push_chosen_to_save_time_is_printed_as_its_reason_not_as_a_recovery() -> None:
+    from tamp.cli import _step_lines
+
+    why = "saves robot time over the planned pick (push 9.0 s planned against 1 pick(s) of 20.0 s)"
+    lines = _step_lines(3, _push_step(why)).splitlines()
+    assert lines[0].startswith("  step 3: push o7")
+    assert lines[1:] == [f"      reason: {why}"]
+    assert "recovery" not in "\n".join(lines)
+
+
+def test_a_push_refused_before_the_one_made_is_a_recovery_naming_the_object_it_would_push(
+        ) -> None:
+    from tamp.cli import _step_lines
+    from tamp.executor.actions import Recovery, RecoveryKind
+
+    refused = Recovery(RecoveryKind.PUSH, "o3", "the rollout tipped o4")
+    lines = _step_lines(1, _push_step("no order of grasps", (refused,))).splitlines()
+    assert lines[1:] == ["      reason: no order of grasps",
+                         "      recovery push (o3): the rollout tipped o4"]

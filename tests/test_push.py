@@ -202,9 +202,12 @@ def test_a_touching_pair_with_no_order_of_grasps_is_solved_by_a_push_in_physics(
     assert kinds[0] == "push" and kinds[-1] == "pick"
     assert result.picks == kinds.count("pick"), "pushes are not picks"
     push = result.steps[0]
-    assert push.pushed and push.push_distance > 0.0 and push.recoveries[0].kind == "push"
+    assert push.pushed and push.push_distance > 0.0 and push.reason
+    assert all(r.object != result.steps[-1].object for r in push.recoveries
+               if r.kind == "push"), "a refused push names what it would push, not the target"
     record = result.to_json_dict()
     assert record["pushes"] == result.pushes and record["steps"][0]["kind"] == "push"
+    assert record["steps"][0]["reason"] == push.reason
 
 
 def test_without_pushes_the_same_pair_is_not_retrieved() -> None:
@@ -280,11 +283,13 @@ def test_a_push_is_taken_over_a_pick_only_when_its_planned_time_is_shorter() -> 
 
     result = run_episode(generate(GeneratorOptions(n=10), 0), EpisodeOptions(physics=False))
     assert result.success, result.failure_reason
-    judged = [r.detail for s in result.steps if s.kind == "push" for r in s.recoveries
-              if r.detail.startswith("push ") and "planned against" in r.detail]
+    judged = [s.reason for s in result.steps if s.kind == "push"
+              and s.reason.startswith("saves robot time")]
     assert judged, "this scene has a push that saves a pick"
+    assert not any("saves robot time" in r.detail for s in result.steps for r in s.recoveries),\
+        "a push chosen to save time is its step's reason, not a recovery"
     for detail in judged:
-        push_s, picks, pick_s = re.match(
+        push_s, picks, pick_s = re.search(
             r"push ([\d.]+) s planned against (\d+) pick\(s\) of ([\d.]+) s", detail).groups()
         assert float(push_s) < int(picks) * float(pick_s)
 
@@ -317,4 +322,4 @@ def test_a_first_round_with_no_plan_pushes_with_the_round_s_own_order() -> None:
     result = run_episode(scene, EpisodeOptions(physics=False, seed=21, max_picks=1,
                                                pushes=PushPolicyOptions(max_pushes=1)))
     assert result.steps and result.steps[0].kind == "push"
-    assert result.steps[0].recoveries[0].detail == "the task layer finds no plan"
+    assert result.steps[0].reason == "the task layer finds no plan"

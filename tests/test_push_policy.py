@@ -76,8 +76,8 @@ def test_a_scene_with_no_order_of_grasps_must_push_and_is_offered_its_best_push(
     round_ = policy.needed("no order of grasps frees t")
     action = round_.start()
     assert isinstance(action, PushAction) and action.branches == PUSH_BRANCHES
-    assert round_.recoveries[0].kind == RecoveryKind.PUSH
-    assert round_.recoveries[0].detail == "no order of grasps frees t"
+    assert round_.reason == "no order of grasps frees t"
+    assert round_.recoveries == [], "a reason to push is no recovery: nothing was refused"
 
 
 def test_a_scene_with_an_order_need_not_push() -> None:
@@ -108,6 +108,8 @@ def test_a_direction_the_arm_cannot_follow_is_ruled_out_at_every_distance() -> N
     nxt = round_.after(refusal(first, Stage.CARTESIAN))
     assert push_key(first.push) in policy.refused
     assert round_.recoveries[-1].detail == "refused at cartesian"
+    assert round_.recoveries[-1].kind == RecoveryKind.PUSH
+    assert round_.recoveries[-1].object == first.push.object, "the push refused, not the target"
     assert nxt is None or push_key(nxt.push) != push_key(first.push)
 
 
@@ -165,7 +167,9 @@ def test_a_time_saving_push_tries_one_branch_and_runs_only_if_shorter_than_the_p
     action = round_.start()
     assert action is not None and round_.accept(plan_of(action, 5.0))
     assert quick.left == PushPolicyOptions().max_pushes - 1
-    assert "planned against 1 pick(s) of 20.0 s" in round_.recoveries[-1].detail
+    assert round_.reason.startswith("saves robot time over the planned pick")
+    assert "planned against 1 pick(s) of 20.0 s" in round_.reason
+    assert round_.recoveries == [], "a push chosen to save time is no recovery"
 
 
 def test_a_time_saving_push_is_one_try_and_misses_stop_the_search() -> None:

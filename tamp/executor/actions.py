@@ -123,7 +123,8 @@ class RecoveryKind(StrEnum):
     SHELF_PLACEMENT = "shelf_placement"
     """No staging slot took the obstacle; it was put down inside the shelf."""
     PUSH = "push"
-    """No order of grasps was found (or none worked): an object is pushed first."""
+    """A push the round planned was refused (its plan or its rollout); the next is tried.
+    Why a round pushes at all is the push step's ``reason``, not a recovery."""
 
 
 @dataclass(frozen=True)
@@ -413,9 +414,14 @@ class ActionPolicy(Protocol):
     ----------
     recoveries : list[Recovery]
         What the policy did this round, in order; the executed step records them.
+    reason : str | None
+        Why the round takes the policy's action at all, where that is a choice to state (a
+        push's: the round must push, or the push saves robot time); ``None`` for picks. A
+        reason is not a recovery: nothing need have failed.
     """
 
     recoveries: list[Recovery]
+    reason: str | None
 
     def start(self) -> Action | None:
         """The first action to plan; ``None``: nothing to try."""

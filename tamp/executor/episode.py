@@ -213,7 +213,7 @@ class _Episode:
             self._check_moved(found)
         step = Step.of(found, target=self.scene0.target, plan_time_s=plan_time_s,
                        duration_s=duration_s, recoveries=tuple(policy.recoveries),
-                       planned_object=planned_object)
+                       planned_object=planned_object, reason=policy.reason)
         _log.info("step %d: %s %s along %.1f deg (%.1f s)", len(self.steps) + 1, step.kind,
                   ", ".join(step.pushed) or step.object, step.approach_deg, step.duration_s)
         self.steps.append(step)

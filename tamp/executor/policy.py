@@ -166,7 +166,11 @@ class RoundPolicy:
         last.
     failure : EpisodeFailure | None
         Once :meth:`after` returned ``None``: why the episode ends.
+    reason : None
+        A pick states no reason: it is the plan's (:class:`~tamp.executor.actions.ActionPolicy`).
     """
+
+    reason: str | None = None
 
     def __init__(self, scene: Scene, layout: Layout, plan: Plan, history: History,
                  method: Callable[[Scene], Plan], options: PolicyOptions | None = None

@@ -169,8 +169,7 @@ class PushPolicy:
     def saving(self, instead: ActionPlan) -> PushRound:
         """The round's one push that may save robot time over the planned pick ``instead``."""
         assert self._scene is not None, "observe() a scene first"
-        return PushRound(self, self._scene, "a push saves robot time over the planned pick",
-                         instead)
+        return PushRound(self, self._scene, "saves robot time over the planned pick", instead)
 
 
 class PushRound:
@@ -181,15 +180,20 @@ class PushRound:
 
     Attributes
     ----------
+    reason : str
+        Why the round pushes: ``why`` where it must; where the push may save robot time, that,
+        and once a push is accepted the reckoning (its planned time against the picks it saves).
+        A reason, not a recovery: a time-saving push is a choice, and nothing failed.
     recoveries : list[Recovery]
-        Why the round pushes, then each push refused, then (saving) the time reckoning.
+        Each push refused before the one taken (the object it would have pushed, and why).
     """
 
     def __init__(self, policy: PushPolicy, scene: Scene, why: str,
                  instead: ActionPlan | None) -> None:
         self.policy = policy
         self.instead = instead
-        self.recoveries = [Recovery(RecoveryKind.PUSH, scene.target, why)]
+        self.reason = why
+        self.recoveries: list[Recovery] = []
         tries = policy.options.tries if instead is None else 1
         ranked = pushes_to_try(scene, policy.hand, policy.order, policy.refused,
                                saving=instead is not None)
@@ -221,9 +225,8 @@ class PushRound:
                 _log.debug("push of %s (%.1f s) saves no time over %d picks of %.1f s",
                            push.object, plan.duration_s, saves, self.instead.duration_s)
                 return False
-            self.recoveries.append(Recovery(RecoveryKind.PUSH, push.object, (
-                f"push {plan.duration_s:.1f} s planned against "
-                f"{saves} pick(s) of {self.instead.duration_s:.1f} s")))
+            self.reason = (f"{self.reason} (push {plan.duration_s:.1f} s planned against "
+                           f"{saves} pick(s) of {self.instead.duration_s:.1f} s)")
         policy.left -= 1
         _log.debug("push of %s accepted: an order of %d picks after it", push.object, picks)
         return True

@@ -56,6 +56,9 @@ class Step:
         A push's moved objects, the one the hand meets first (empty for a pick).
     push_distance : float | None
         How far the hand pushed (m).
+    reason : str | None
+        Why a push was made (the round had to push, or it saves robot time); ``None`` for a
+        pick. Not a recovery.
     """
 
     kind: ActionKind
@@ -73,10 +76,12 @@ class Step:
     slide: Slide | None = None
     pushed: tuple[str, ...] = ()
     push_distance: float | None = None
+    reason: str | None = None
 
     @classmethod
     def of(cls, found: ActionPlan, *, target: str, plan_time_s: float, duration_s: float,
-           recoveries: tuple[Recovery, ...], planned_object: str | None) -> Step:
+           recoveries: tuple[Recovery, ...], planned_object: str | None,
+           reason: str | None = None) -> Step:
         """The record of ``found``, executed: every kind of action through one builder.
 
         Parameters
@@ -90,6 +95,9 @@ class Step:
             What its policy did this round.
         planned_object : str | None
             The task layer's first pick this round (for a pick; ``None`` for a push).
+        reason : str | None
+            Why its policy took the action (:attr:`ActionPolicy.reason
+            <tamp.executor.actions.ActionPolicy.reason>`).
         """
         action, site = found.action, found.site
         push = action.push if isinstance(action, PushAction) else None
@@ -102,7 +110,7 @@ class Step:
             planned_object=None if push is not None else planned_object,
             slide=None if push is not None else action.slide,
             pushed=() if push is None else push.pushed,
-            push_distance=None if push is None else push.distance)
+            push_distance=None if push is None else push.distance, reason=reason)
 
     @property
     def substituted(self) -> bool:
@@ -246,6 +254,7 @@ class EpisodeResult:
                  "pushed": list(s.pushed),
                  "push_distance_m": None if s.push_distance is None
                  else round(s.push_distance, 4),
+                 "reason": s.reason,
                  "recoveries": [r.to_json_dict() for r in s.recoveries]}
                 for s in self.steps
             ],
