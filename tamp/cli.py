@@ -172,7 +172,8 @@ def _area_option(fn: Callable[..., Any]) -> Callable[..., Any]:
 
 def _area_message(exc: SceneError) -> str:
     """A generator's refusal, naming the option instead of the library's field."""
-    return str(exc).replace("GeneratorOptions.area", "the area (--area W D)")
+    return (str(exc).replace(" (see GeneratorOptions.for_count)", "")
+            .replace("GeneratorOptions.area", "the area (--area W D)"))
 
 
 def _check_fits(n_values: tuple[int, ...], area: tuple[float, float] | None) -> None:

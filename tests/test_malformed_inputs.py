@@ -395,6 +395,7 @@ def test_a_bench_that_cannot_run_as_asked_is_refused_before_any_work(
     assert files_under(tmp_path) == before, "nothing written"
     if name.startswith("n-"):
         assert "--area W D" in line, "the option that makes room, as tamp gen says"
+        assert "GeneratorOptions" not in line, "no library names in a command's message"
 
 
 def test_bench_refuses_more_objects_than_a_scene_may_hold_as_gen_does(tmp_path: Path) -> None:
