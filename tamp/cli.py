@@ -145,6 +145,19 @@ def _warn(message: str) -> None:
     _error(f"warning: {message}")
 
 
+class _LogFormat(logging.Formatter):
+    """Library warnings and errors as the command's own (``tamp: warning: ...``, one line);
+    the ``--verbose`` logs below them as ``INFO tamp.module: ...``."""
+
+    def __init__(self) -> None:
+        super().__init__("%(levelname)s %(name)s: %(message)s")
+
+    def format(self, record: logging.LogRecord) -> str:
+        if record.levelno < logging.WARNING:
+            return super().format(record)
+        return one_line(f"tamp: {record.levelname.lower()}: {record.getMessage()}")
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.option("--verbose", "-v", is_flag=True, help="Show library logs and simulator/OMPL output.")
 @click.version_option(package_name="vfh-tamp")
@@ -156,7 +169,9 @@ def main(ctx: click.Context, verbose: bool) -> None:
     2 bad input or output path (one line "tamp: ..." on stderr); 130 interrupted (bench).
     """
     ctx.ensure_object(dict)
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    handler = logging.StreamHandler()
+    handler.setFormatter(_LogFormat())
+    logging.basicConfig(level=logging.WARNING, handlers=[handler])  # no-op if configured
     _set_verbose(ctx, verbose)
 
 

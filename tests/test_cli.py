@@ -240,3 +240,18 @@ def test_a_push_refused_before_the_one_made_is_a_recovery_naming_the_object_it_w
     lines = _step_lines(1, _push_step("no order of grasps", (refused,))).splitlines()
     assert lines[1:] == ["      reason: no order of grasps",
                          "      recovery push (o3): the rollout tipped o4"]
+
+
+def test_library_warnings_have_the_commands_one_format(tmp_path: Path) -> None:
+    import os
+
+    env = {**os.environ, "TAMP_ROBOTS_DIR": str(tmp_path / "no-robots-here")}
+    scene = SCENES_DIR / "single.json"
+    result = subprocess.run([sys.executable, "-m", "tamp.cli", "plan", str(scene)],
+                            capture_output=True, text=True, timeout=120, env=env)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert lines[0].startswith(f"tamp: warning: robot folder {tmp_path / 'no-robots-here'} "
+                               "does not exist"), result.stderr
+    assert all(line.startswith("tamp: ") for line in lines), result.stderr
+    assert lines[-1] == f"tamp: {scene}: robot.model: unknown robot 'jaco6'; known robots: panda"
