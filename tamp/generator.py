@@ -34,8 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tamp.scene import RobotSpec, Scene, SceneError, SceneObject, Shelf
-from tamp.task.geometry import Layout, is_accessible
-from tamp.task.sweep import min_blockers
+from tamp.task.geometry import Layout, is_accessible, trapped
 
 logger = logging.getLogger(__name__)
 
@@ -229,10 +228,10 @@ def _draw_layout(options: GeneratorOptions, rng: np.random.Generator, name: str)
     lo, hi = options.diameter_range
     radius = rng.uniform(lo / 2.0, hi / 2.0, size=n)
     centres = np.empty((n, 2))
+    grid = _Grid(hi + options.min_gap)
     for k in range(n):
         r = radius[k]
         inset = r + _INSET
-        clear = r + radius[:k] + options.min_gap
         tries = 0
         while True:
             if tries >= options.max_tries_per_object:
@@ -247,11 +246,10 @@ def _draw_layout(options: GeneratorOptions, rng: np.random.Generator, name: str)
                 rng.uniform(x_min + inset, x_min + width - inset, size=batch),
                 rng.uniform(inset, depth - inset, size=batch),
             ))
-            gap = np.hypot(candidates[:, None, 0] - centres[None, :k, 0],
-                           candidates[:, None, 1] - centres[None, :k, 1]) - clear
-            free = np.flatnonzero(np.all(gap >= 0.0, axis=1))
-            if free.size:
-                centres[k] = candidates[free[0]]
+            free = _first_free(candidates, r, centres, radius, grid, options.min_gap)
+            if free is not None:
+                centres[k] = candidates[free]
+                grid.add(k, centres[k, 0], centres[k, 1])
                 break
     objects = tuple(
         SceneObject(id=f"o{k}", x=float(centres[k, 0]), y=float(centres[k, 1]),
@@ -270,6 +268,55 @@ def _draw_layout(options: GeneratorOptions, rng: np.random.Generator, name: str)
     )
 
 
+class _Grid:
+    """The objects placed so far, bucketed in square cells at least as wide as the largest
+    centre distance at which two footprints can overlap (or come closer than ``min_gap``).
+
+    Every object a candidate can overlap therefore lies in the candidate's cell or one of its
+    8 neighbours, so the overlap test reads a handful of objects instead of all placed ones.
+    """
+
+    def __init__(self, reach: float) -> None:
+        # A margin over the reach, so that rounding in the cell index never hides a neighbour.
+        self.size = reach * (1.0 + 1e-6) + 1e-9
+        self.cells: dict[tuple[int, int], list[int]] = {}
+
+    def cell(self, x: float, y: float) -> tuple[int, int]:
+        return (math.floor(x / self.size), math.floor(y / self.size))
+
+    def add(self, k: int, x: float, y: float) -> None:
+        self.cells.setdefault(self.cell(x, y), []).append(k)
+
+    def near(self, x: float, y: float) -> list[int]:
+        """Indices of the placed objects in the 3 x 3 cells around (x, y), increasing."""
+        cx, cy = self.cell(x, y)
+        found: list[int] = []
+        for gx in (cx - 1, cx, cx + 1):
+            for gy in (cy - 1, cy, cy + 1):
+                found.extend(self.cells.get((gx, gy), ()))
+        found.sort()
+        return found
+
+
+def _first_free(candidates: np.ndarray, r: float, centres: np.ndarray, radius: np.ndarray,
+                grid: _Grid, min_gap: float) -> int | None:
+    """Index of the first candidate centre whose footprint of radius ``r`` keeps ``min_gap``
+    from every object placed so far, or None.
+
+    The same test, element for element, as comparing against every placed object: objects
+    outside the neighbouring cells are farther than any overlap reaches, so their gaps are
+    positive whatever rounding does.
+    """
+    for c, (x, y) in enumerate(candidates.tolist()):
+        near = grid.near(x, y)
+        if not near:
+            return c
+        gap = np.hypot(x - centres[near, 0], y - centres[near, 1]) - (r + radius[near] + min_gap)
+        if np.all(gap >= 0.0):
+            return c
+    return None
+
+
 def blocked_objects(scene: Scene) -> tuple[str, ...]:
     """Objects of ``scene`` that are blocked at the start and not trapped by the walls.
 
@@ -278,9 +325,10 @@ def blocked_objects(scene: Scene) -> tuple[str, ...]:
     """
     layout = Layout.from_scene(scene)
     present = layout.all_present()
+    walled = trapped(layout)  # the walls and the cone leave no direction: min_blockers' trapped
     return tuple(
         layout.ids[i] for i in range(layout.n)
-        if not is_accessible(layout, i, present) and not min_blockers(layout, i, present).trapped
+        if not walled[i] and not is_accessible(layout, i, present)
     )
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -221,3 +223,29 @@ def test_paper_counts_pass_the_fit_check_with_room() -> None:
     options = GeneratorOptions(n=20)
     covered = sum(math.pi * o.radius ** 2 for o in generate(options, 0).objects)
     assert covered / (options.area[0] * options.area[1]) < 0.4
+
+
+#: Scenes drawn before the neighbour grid and the near-first accessibility test (sha256 of
+#: Scene.to_json, first 16 hex digits): a speed-up must never change a scene already in use.
+_SCENE_DIGESTS = {
+    (4, 0, None): "3c94baab4ce56805",
+    (10, 3, None): "c134d0a348a8eaa0",
+    (20, 29, None): "f136e8ce6f65f0e7",
+    (60, 1, (1.2, 1.2)): "560e5486967f8ed0",
+    (2500, 2, (5.0, 5.0)): "adaaca65e6e3e4bd",
+}
+
+
+@pytest.mark.parametrize("case", list(_SCENE_DIGESTS))
+def test_scenes_stay_byte_for_byte_those_drawn_before(case: tuple) -> None:
+    n, seed, area = case
+    options = GeneratorOptions(n=n, **({"area": area} if area else {}))
+    digest = hashlib.sha256(generate(options, seed).to_json().encode()).hexdigest()[:16]
+    assert digest == _SCENE_DIGESTS[case]
+
+
+def test_five_thousand_objects_are_drawn_in_seconds() -> None:
+    t0 = time.perf_counter()
+    scene = generate(GeneratorOptions(n=5000, area=(10.0, 10.0)), 0)
+    assert len(scene.objects) == 5000
+    assert time.perf_counter() - t0 < 10.0  # 2 s unloaded; was 15-25 s (quadratic)

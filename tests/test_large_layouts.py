@@ -37,3 +37,32 @@ def test_every_method_plans_the_same_from_rows_on_demand(method: str, monkeypatc
     got = plan(scene, method)
     assert got.relocations == expected.relocations
     assert [d.approach_deg for d in got.decisions] == [d.approach_deg for d in expected.decisions]
+
+
+@pytest.mark.parametrize("hand", ["disc", "robot"])
+def test_near_first_accessibility_equals_the_full_test(hand: str, monkeypatch) -> None:
+    from tamp.executor.hand import hand_for
+
+    scene = generate(GeneratorOptions.for_count(150), 2)
+    model = hand_for(hand, scene.robot.model)
+    monkeypatch.setattr(geometry, "DENSE_LIMIT", 10)
+    layout = Layout.from_scene(scene, model)
+    rng = np.random.default_rng(0)
+    for present in (layout.all_present(), rng.random(layout.n) < 0.5):
+        for i in range(layout.n):
+            full = geometry.free_intervals(layout, i, present).shape[0] > 0
+            if geometry._closed_by_neighbours(layout, i, present):
+                assert not full
+            assert geometry.is_accessible(layout, i, present) == (
+                full or (model.slide and geometry.free_slide(layout, i, present) is not None))
+
+
+def test_rows_against_a_subset_are_the_rows_values() -> None:
+    scene = generate(GeneratorOptions.for_count(80), 1)
+    layout = Layout.from_scene(scene)
+    rows = geometry.PairRows(layout.world_xy, layout.radius, layout.phi0, layout.corridor,
+                             layout.hand)
+    some = np.arange(1, 80, 7)
+    for i in range(0, 80, 5):
+        for got, full in zip(rows.against(i, some), rows.row(i), strict=True):
+            assert np.array_equal(got, full[some], equal_nan=True)

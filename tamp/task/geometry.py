@@ -86,16 +86,23 @@ class PairRows:
     def n(self) -> int:
         return len(self._r)
 
+    def against(self, i: int, others: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(distance, beta, gamma) of object i against ``others`` (an index array or a slice),
+        fresh arrays, element for element the values of :meth:`row` (the diagonal aside)."""
+        delta = self._xy[others] - self._xy[i]
+        distance = np.hypot(delta[:, 0], delta[:, 1])
+        beta = wrap(np.arctan2(delta[:, 1], delta[:, 0]) - self._phi0[i])
+        gamma = _pair_gamma(self._hand, self._r[i], self._r[others], distance,
+                            self._corridor[i])
+        return distance, beta, gamma
+
     def row(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(distance, beta, gamma) of object i against every object, read-only."""
         found = self._kept.get(i)
         if found is not None:
             self._kept.move_to_end(i)
             return found
-        delta = self._xy - self._xy[i]
-        distance = np.hypot(delta[:, 0], delta[:, 1])
-        beta = wrap(np.arctan2(delta[:, 1], delta[:, 0]) - self._phi0[i])
-        gamma = _pair_gamma(self._hand, self._r[i], self._r, distance, self._corridor[i])
+        distance, beta, gamma = self.against(i, slice(None))
         if not self._hand.is_disc:
             gamma[i] = 0.0
         for a in (distance, beta, gamma):
@@ -115,6 +122,10 @@ class PairView:
     @property
     def shape(self) -> tuple[int, int]:
         return (self._rows.n, self._rows.n)
+
+    @property
+    def rows(self) -> PairRows:
+        return self._rows
 
     def __getitem__(self, key: Any) -> Any:
         i, rest = key if isinstance(key, tuple) else (key, slice(None))
@@ -407,10 +418,46 @@ def subtract_intervals(window: tuple[float, float], starts: np.ndarray, ends: np
     return np.array(free, dtype=float).reshape(-1, 2)
 
 
+#: Radii (m) of the neighbourhoods :func:`is_accessible` tries first on a large layout.
+NEAR_RADII = (0.25, 1.0)
+
+
+def _closed_by_neighbours(layout: Layout, i: int, present: np.ndarray) -> bool:
+    """True if the present obstacles near object i alone leave it no straight direction.
+
+    Exact, never a guess: more obstacles only close more, so a window the near ones close is
+    closed by all of them, and their intervals are the very values of the layout's rows
+    (:meth:`PairRows.against`). Only for a large layout (rows computed on demand), where it
+    spares computing object i's row against every object: near neighbours usually close it.
+    """
+    if not isinstance(layout.beta, PairView):
+        return False
+    window = open_window(layout, i)
+    if window[1] - window[0] <= MIN_FREE_WIDTH:
+        return True
+    rows = layout.beta.rows
+    delta = layout.world_xy - layout.world_xy[i]
+    squared = delta[:, 0] ** 2 + delta[:, 1] ** 2
+    others = present.copy()
+    others[i] = False
+    for radius in NEAR_RADII:
+        near = np.flatnonzero(others & (squared <= radius * radius))
+        _, beta, gamma = rows.against(i, near)
+        if not layout.hand.is_disc:  # wrapped copies, as obstacle_intervals adds them
+            wraps = gamma > math.pi / 2
+            beta = np.concatenate([beta, beta[wraps] + np.where(beta[wraps] > 0.0, -2.0 * math.pi,
+                                                                2.0 * math.pi)])
+            gamma = np.concatenate([gamma, gamma[wraps]])
+        if subtract_intervals(window, beta - gamma, beta + gamma).shape[0] == 0:
+            return True
+    return False
+
+
 def is_accessible(layout: Layout, i: int, present: np.ndarray) -> bool:
     """True if object i can be pulled out straight in some direction of positive width, or,
     with a hand that slides, by a free slide-and-pull (:func:`tamp.task.slide.free_slide`)."""
-    if free_intervals(layout, i, present).shape[0] > 0:
+    if not _closed_by_neighbours(layout, i, present) and free_intervals(
+            layout, i, present).shape[0] > 0:
         return True
     return layout.hand.slide and free_slide(layout, i, present) is not None
 
