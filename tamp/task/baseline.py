@@ -49,4 +49,4 @@ def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: froze
 def plan_baseline(scene: Scene, *, layout: Layout | None = None,
                   hand: HandModel = DISC) -> Plan:
     """Plan with the straight-line baseline."""
-    return plan_with(scene, choose_baseline, "baseline", layout, hand)
+    return plan_with(scene, choose_baseline, "baseline", layout, hand, monotone=True)

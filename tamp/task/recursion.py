@@ -77,16 +77,42 @@ Chooser = Callable[[Layout, int, np.ndarray, frozenset[int]], "Choice | None"]
 class _Run:
     """One planning run: the mutable bookkeeping of a single call to :func:`plan_with`."""
 
-    def __init__(self, layout: Layout, chooser: Chooser) -> None:
+    def __init__(self, layout: Layout, chooser: Chooser, monotone: bool = False) -> None:
         self.layout = layout
         self.chooser = chooser
         self.present = layout.all_present()
         self.decisions: list[Decision] = []
         self.failed_attempts = 0
         self.trapped = frozenset(np.flatnonzero(trapped(layout)).tolist())
+        self.monotone = monotone
+        # With a monotone chooser: per object, the ancestor sets it was found stuck under since
+        # the last removal (a removal can free anything, so it forgets them all).
+        self.stuck: dict[int, list[frozenset[int]]] = {}
+        self.stuck_at = len(self.decisions)
+
+    def _known_stuck(self, i: int, ancestors: tuple[int, ...]) -> bool:
+        if self.stuck_at != len(self.decisions):
+            self.stuck.clear()
+            self.stuck_at = len(self.decisions)
+        seen = self.stuck.get(i)
+        if not seen:
+            return False
+        mine = frozenset(ancestors)
+        return any(earlier <= mine for earlier in seen)
 
     def retrieve(self, i: int, ancestors: tuple[int, ...]) -> bool:
         """Relocate what object i needs, then i itself; False if i is stuck."""
+        if not self.monotone:
+            return self._retrieve(i, ancestors)
+        if self._known_stuck(i, ancestors):
+            return False
+        picks, refuted = len(self.decisions), self.failed_attempts
+        done = self._retrieve(i, ancestors)
+        if not done and len(self.decisions) == picks and self.failed_attempts == refuted:
+            self.stuck.setdefault(i, []).append(frozenset(ancestors))
+        return done
+
+    def _retrieve(self, i: int, ancestors: tuple[int, ...]) -> bool:
         layout, present = self.layout, self.present
         put_aside: set[int] = set()
         first: Choice | None = None
@@ -138,26 +164,36 @@ class _Run:
     def fallback(self) -> bool:
         """Relocate the accessible non-target object nearest the base; False if there is none."""
         layout, present = self.layout, self.present
-        candidates = [j for j in np.flatnonzero(present).tolist()
-                      if j != layout.target and is_accessible(layout, j, present)]
-        if not candidates:
-            return False
+        candidates = np.flatnonzero(present)
+        candidates = candidates[candidates != layout.target]
         distance = np.hypot(*(layout.world_xy[candidates] - layout.base_xy).T)
-        j = candidates[int(np.argmin(distance))]
-        self.decisions.append(pick(layout, j, present, note=PickNote.FALLBACK))
-        return True
+        # Nearest first, ties in index order (as argmin over the accessible ones breaks them):
+        # the first accessible one is that argmin, found without testing every object.
+        for j in candidates[np.argsort(distance, kind="stable")].tolist():
+            if is_accessible(layout, j, present):
+                self.decisions.append(pick(layout, j, present, note=PickNote.FALLBACK))
+                return True
+        return False
 
 
 def plan_with(scene: Scene, chooser: Chooser, method: str, layout: Layout | None = None,
-              hand: HandModel = DISC) -> Plan:
+              hand: HandModel = DISC, monotone: bool = False) -> Plan:
     """Run the shared recursion with ``chooser`` on ``scene`` and return the Plan.
 
     ``layout`` is ``scene``'s layout for ``hand`` when the caller has it already (one per
     observation).
+
+    ``monotone``: the chooser's answers for a sub-target depend on ``excluded`` only in that
+    it skips excluded obstacles, and its free claims are never refuted (the baseline). Then a
+    sub-target stuck under some ancestors is stuck under any superset of them until the next
+    removal (each obstacle it could try is tried under more ancestors, and by induction is
+    stuck too), so the driver answers such a repeat at once instead of searching the same
+    dead end again under every path that leads to it: the same plan, without the search that
+    is exponential in the depth of crowded scenes.
     """
     t0 = time.perf_counter()
     layout = layout_for(scene, layout, hand)
-    run = _Run(layout, chooser)
+    run = _Run(layout, chooser, monotone)
     if layout.target in run.trapped:
         return Plan(method=method, hand=layout.hand.kind, target=scene.target, decisions=(),
                     feasible=False,
