@@ -32,6 +32,9 @@ from tamp.task.methods import METHODS, plan
 
 log = logging.getLogger("tamp")
 
+#: The demo's scene as the user knows it: its place in the repository, not where pip put it.
+DEMO_SCENE_NAME = f"scenes/{DEFAULT_SCENE.name}"
+
 EXIT_EPISODE_FAILED = 1
 EXIT_USER_ERROR = 2
 #: 128 + SIGINT, as shells report a command ended by Ctrl-C.
@@ -215,7 +218,7 @@ code is then 2 (bad input) or 1 (planning raised).
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--method", type=click.Choice(list(METHODS)), default="vfh", show_default=True,
               help=_METHOD_HELP)
-@_hand_option(HandKind.DISC)
+@_hand_option(EPISODE_HAND)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per scene per line.")
 @verbose_option
 def plan_cmd(scenes: tuple[Path, ...], method: str, hand: str, as_json: bool) -> None:
@@ -268,38 +271,47 @@ def _plan_table(label: str, result: Any) -> str:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               required=True, help="Figure file: .png, .svg or .pdf.")
 @verbose_option
-@_hand_option(HandKind.DISC)
+@_hand_option(EPISODE_HAND)
 @user_errors
 def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
     """Draw SCENE top-down with the chosen plan and the target's histogram.
 
     Where the robot hand finds no order of grasps for the target, the figure also shows the
     push the executor would try first, and where it predicts the pushed objects end."""
-    from tamp.executor.hand import robot_hand
-    from tamp.executor.push_policy import PushPolicy
     from tamp.viz.topdown import draw_plan
 
     check_file(output, "-o", FIGURE_FORMATS)
     scene = load_scene(scene_path)
     model = _hand(hand, scene)
     result = plan(scene, method, hand=model)
-    pushes = []
-    policy = PushPolicy(robot_hand(scene.robot.model))
-    policy.observe(scene)
-    if policy.must_push:  # the executor's first push, as the episode chooses it
-        first = policy.needed("no order of grasps").start()
-        pushes = [] if first is None else [first.push]
-        for push in pushes:
-            click.echo(f"no order of grasps: the executor would first push "
-                       f"{', '.join(push.pushed)} {push.distance * 1000:.0f} mm along "
-                       f"{(push.phi_deg + 180.0) % 360.0:.1f} deg")
+    click.echo(f"{scene_path}: {method}, {hand} hand: "
+               + (f"relocate {', '.join(result.relocations) or 'nothing'}, then "
+                  f"{result.target}" if result.feasible else f"infeasible ({result.reason})"))
+    pushes = [] if model.is_disc else _first_push(scene, model)
+    for push in pushes:
+        click.echo(f"no order of grasps: the executor would first push "
+                   f"{', '.join(push.pushed)} {push.distance * 1000:.0f} mm along "
+                   f"{(push.phi_deg + 180.0) % 360.0:.1f} deg")
     draw_plan(scene, result, output, title=f"{scene.name} ({method}, {hand} hand)", hand=model,
               pushes=pushes)
     click.echo(f"wrote {output}")
 
 
+def _first_push(scene: Scene, model: Any) -> list[Any]:
+    """The push the executor would try first with the robot hand ``model`` (empty when an order
+    of grasps exists): the robot hand's question, never asked for the disc."""
+    from tamp.executor.push_policy import PushPolicy
+
+    policy = PushPolicy(model)
+    policy.observe(scene)
+    if not policy.must_push:
+        return []
+    first = policy.needed("no order of grasps").start()
+    return [] if first is None else [first.push]
+
+
 def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
-                     time_limit: float | None, budget: str, hand: str = "disc") -> Any:
+                     time_limit: float | None, budget: str, hand: str = EPISODE_HAND.value) -> Any:
     from dataclasses import replace
 
     from tamp.executor.arm import ARM_MOTION, MotionSettings
@@ -477,9 +489,10 @@ def run(ctx: click.Context, path: Path, method: str, planner: str | None, seed: 
 @user_errors
 def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int, int],
          budget: str, hand: str) -> None:
-    """Run the bundled 10-object scene end to end; write a GIF and a top-down figure."""
+    """Run the bundled 10-object scene end to end; write a GIF and a top-down figure of the
+    steps the episode executed."""
     from tamp.executor.episode import run_episode
-    from tamp.viz.topdown import draw_plan
+    from tamp.viz.topdown import ExecutedStep, draw_episode
 
     _check_display(gui)
     check_folder(out_dir, "--out")
@@ -489,15 +502,16 @@ def demo(method: str, out_dir: Path, kinematic: bool, gui: bool, size: tuple[int
     scene = load_scene(DEFAULT_SCENE)
     figure = out_dir / "plan.png"
     model = _hand(hand, scene)
-    draw_plan(scene, plan(scene, method, hand=model), figure,
-              title=f"{scene.name} ({method}, {hand} hand)", hand=model)
-    click.echo(f"planning {DEFAULT_SCENE.name} with {method}, then executing it "
+    click.echo(f"planning {DEMO_SCENE_NAME} with {method}, then executing it "
                f"({'kinematic' if kinematic else 'physics'})...")
     printer = _StepPrinter(enabled=True)
     result = run_episode(scene, _episode_options(method, None, 0, kinematic, None, budget, hand),
                          on_frame=recorder, on_step=printer, on_planning=printer.planning,
-                         gui=gui, label=str(DEFAULT_SCENE))
+                         gui=gui, label=DEMO_SCENE_NAME)
     click.echo(_episode_summary(result))
+    draw_episode(scene, [ExecutedStep.of(step) for step in result.steps], figure,
+                 title=f"{scene.name}: the episode ({method}, {hand} hand), "
+                       f"{'success' if result.success else 'failed'}", hand=model)
     recorder.save()
     click.echo(f"figure: {figure}\nrecording: {recorder.path}")
     if not result.success:

@@ -209,3 +209,69 @@ def test_gen_takes_fifty_objects_in_a_larger_area() -> None:
     assert result.exit_code == 0, result.output
     scene = Scene.from_json(result.stdout)
     assert len(scene.objects) == 50 and scene.shelf.depth == 1.2
+
+
+# ------------------------------------------------------------ one hand everywhere
+def test_plan_show_run_and_demo_default_to_the_same_hand() -> None:
+    from tamp.executor.hand import EPISODE_HAND
+
+    for command in ("plan", "show", "run", "demo"):
+        option = next(p for p in main.commands[command].params if p.name == "hand")
+        assert option.default == EPISODE_HAND.value == "robot", command
+
+
+def test_plan_show_and_run_give_the_same_first_plan(tmp_path: Path) -> None:
+    scene = tmp_path / "s.json"
+    assert CliRunner().invoke(main, ["gen", "--n", "10", "--seed", "3", "-o",
+                                     str(scene)]).exit_code == 0
+    planned = CliRunner().invoke(main, ["plan", str(scene), "--json"])
+    assert planned.exit_code == 0, planned.output
+    first = json.loads(planned.output)["relocations"]
+    assert first == ["o2", "o7", "o3"]  # the disc hand's plan was [o2, o3, o5]
+    shown = CliRunner().invoke(main, ["show", str(scene), "-o", str(tmp_path / "s.png")])
+    assert shown.exit_code == 0, shown.output
+    assert f"robot hand: relocate {', '.join(first)}, then o0" in shown.output
+    proc = run("run", str(scene), "--kinematic", "--json")
+    assert json.loads(proc.stdout)["initial_plan"] == first, proc.stderr
+    disc = CliRunner().invoke(main, ["plan", str(scene), "--json", "--hand", "disc"])
+    assert json.loads(disc.output)["relocations"] == ["o2", "o3", "o5"]
+
+
+def test_the_demo_plans_as_run_and_plan_do(monkeypatch, tmp_path: Path) -> None:
+    import tamp.executor.episode as episode
+    from tamp.executor.hand import hand_for
+    from tamp.paths import DEFAULT_SCENE
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def record(scene, options, **kwargs):
+        seen.update(scene=scene, options=options, label=kwargs["label"])
+        raise Stop
+
+    monkeypatch.setattr(episode, "run_episode", record)
+    result = CliRunner().invoke(main, ["demo", "--kinematic", "--out", str(tmp_path)])
+    assert isinstance(result.exception, Stop)
+    assert "planning scenes/default.json with vfh" in result.output
+    assert seen["label"] == "scenes/default.json"
+    options = seen["options"]
+    assert options.plan_hand == "robot"
+    planned = CliRunner().invoke(main, ["plan", str(DEFAULT_SCENE), "--json"])
+    hand = hand_for(options.plan_hand, seen["scene"].robot.model)
+    assert plan(seen["scene"], options.method, hand=hand).relocations == tuple(
+        json.loads(planned.output)["relocations"])
+
+
+def test_show_with_the_disc_builds_no_robot_hand(monkeypatch, tmp_path: Path) -> None:
+    import tamp.cli as cli
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the disc needs no robot hand nor push order")
+
+    monkeypatch.setattr(cli, "_first_push", refuse)
+    monkeypatch.setattr("tamp.executor.hand.robot_hand", refuse)
+    result = CliRunner().invoke(main, ["show", str(SCENES_DIR / "fig6a-no-free-direction.json"),
+                                       "--hand", "disc", "-o", str(tmp_path / "f.png")])
+    assert result.exit_code == 0, result.output

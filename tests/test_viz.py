@@ -196,3 +196,29 @@ def test_fig6a_has_no_open_empty_sector_and_fig6b_has_one() -> None:
     b = sector_counts(scene("fig6b-free-area2"))
     assert not np.any((a.counts == 0) & ~a.closed)
     assert np.any((b.counts == 0) & ~b.closed)
+
+
+# ------------------------------------------------------------------ episodes
+def test_the_episode_figure_draws_the_executed_steps_with_their_ids(tmp_path: Path) -> None:
+    from tamp.task.slide import Slide
+    from tamp.viz import ExecutedStep, draw_episode
+    from tamp.viz.topdown import episode_marks
+
+    s = scene("default")
+    steps = [ExecutedStep("pick", "o2", 263.7),
+             ExecutedStep("push", "o0", 110.6, pushed=("o0", "o4"), push_distance=0.06),
+             ExecutedStep("pick", "o6", 266.0, slide=Slide(distance=0.05, exit_phi=-1.4)),
+             ExecutedStep("pick", s.target, 278.9)]
+    marks = episode_marks(s, steps)
+    assert [m.kind for m in marks] == ["pick", "push", "slide", "pick"]
+    assert [m.label for m in marks] == ["1: o2", "2: push o0, o4 60 mm", "3: o6, slide",
+                                        f"4: {s.target} (target)"]
+    assert marks[-1].target and not marks[0].target
+    assert len(marks[2].path) == 3  # a slide's two legs
+    o0 = s.object("o0")
+    push_end = marks[1].path[-1]
+    assert math.hypot(push_end[0] - o0.x, push_end[1] - o0.y) == pytest.approx(0.06)
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        text = draw_episode(s, steps, tmp_path / "episode.svg").read_text()
+    for label in ("1: o2", "3: o6, slide", "o5", "4 steps"):
+        assert label in text

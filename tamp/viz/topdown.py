@@ -24,7 +24,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -130,6 +130,163 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
     return write_atomically(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120))
 
 
+@dataclass(frozen=True)
+class ExecutedStep:
+    """One executed action, as :func:`draw_episode` draws it (an episode's step, read by name:
+    :class:`tamp.executor.result.Step` has these fields).
+
+    Attributes
+    ----------
+    kind : str
+        ``pick`` or ``push``.
+    object : str
+        The object picked (for a push: the one the hand meets first).
+    approach_deg : float
+        World direction (deg) the object left along; for a push, the direction the hand left
+        by (it pushed the opposite way).
+    slide : Slide | None
+        The pick's slide-and-pull, if it left by one.
+    pushed : tuple of str
+        A push's moved objects.
+    push_distance : float | None
+        How far the hand pushed (m).
+    """
+
+    kind: str
+    object: str
+    approach_deg: float
+    slide: Slide | None = None
+    pushed: tuple[str, ...] = ()
+    push_distance: float | None = None
+
+    @classmethod
+    def of(cls, step: Any) -> ExecutedStep:
+        """The drawable part of an episode's step (any object with the fields above)."""
+        return cls(kind=str(step.kind), object=str(step.object),
+                   approach_deg=float(step.approach_deg), slide=step.slide,
+                   pushed=tuple(step.pushed), push_distance=step.push_distance)
+
+
+@dataclass(frozen=True)
+class EpisodeMark:
+    """What :func:`draw_episode` draws for one executed step.
+
+    Attributes
+    ----------
+    number : int
+        The step's place in the episode, from 1.
+    kind : str
+        ``pick``, ``slide`` (a pick by slide-and-pull) or ``push``.
+    label : str
+        The text beside the object: the step number, the object id and, for the last pick, that
+        it is the target.
+    anchor : tuple of float
+        Where the label goes: the object's start (m).
+    path : tuple of tuple of float
+        The polyline drawn (m): a pick's way out to the front of the shelf (two legs for a
+        slide), or a push's move of the object the hand met.
+    target : bool
+        The step picks the target.
+    """
+
+    number: int
+    kind: str
+    label: str
+    anchor: tuple[float, float]
+    path: tuple[tuple[float, float], ...]
+    target: bool = False
+
+
+def episode_marks(scene: Scene, steps: Sequence[ExecutedStep]) -> tuple[EpisodeMark, ...]:
+    """The marks of an episode's executed steps, in order, drawn from where each object stood
+    at the start (the episode records where obstacles were put down, not where pushes left
+    their neighbours)."""
+    span = max(scene.shelf.width, scene.shelf.depth)
+    marks = []
+    for k, step in enumerate(steps, start=1):
+        o = scene.object(step.object)
+        start = (o.x, o.y)
+        if step.kind == "push":
+            phi = math.radians(step.approach_deg + 180.0)  # the hand pushes opposite its exit
+            length = step.push_distance or 0.0
+            end = (o.x + length * math.cos(phi), o.y + length * math.sin(phi))
+            moved = ", ".join(step.pushed) or step.object
+            marks.append(EpisodeMark(k, "push", f"{k}: push {moved} "
+                                     f"{length * 1000:.0f} mm", start, (start, end)))
+            continue
+        phi = math.radians(step.approach_deg)
+        target = step.object == scene.target
+        role = " (target)" if target else ""
+        if step.slide is None:
+            marks.append(EpisodeMark(k, "pick", f"{k}: {step.object}{role}", start,
+                                     (start, _to_front(start, phi, span)), target))
+        else:
+            turn = step.slide.turning_point(o.x, o.y, phi)
+            marks.append(EpisodeMark(k, "slide", f"{k}: {step.object}{role}, slide", start,
+                                     (start, turn, _to_front(turn, step.slide.exit_phi, span)),
+                                     target))
+    return tuple(marks)
+
+
+def draw_episode(scene: Scene, steps: Sequence[ExecutedStep], path: str | Path, *,
+                 title: str | None = None, hand: HandModel = DISC) -> Path:
+    """Write the top-down figure of an executed episode: every object by its id, and each
+    executed step in order (the picks' ways out, slides as their two legs, the pushes), beside
+    the target's exact blocking histogram at the start.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene at the start of the episode.
+    steps : sequence of ExecutedStep
+        The executed steps, in order (:meth:`ExecutedStep.of` of an episode's steps).
+    path : str or Path
+        Output file (``.png``, ``.svg`` or ``.pdf``).
+    title : str, optional
+    hand : HandModel
+        The hand the episode planned for (its blocking intervals are drawn).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    path = Path(path)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ValueError(f"cannot write {path.name!r}: the suffix must be one of "
+                         f"{', '.join('.' + f for f in FORMATS)}")
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    layout = Layout.from_scene(scene, hand)
+    fig = Figure(figsize=(12.0, 5.4), layout="constrained")
+    ax_plan, ax_hist = fig.subplots(1, 2, width_ratios=[1.0, 1.15])
+    _draw_topdown(ax_plan, scene, layout, None, None, ids=True)
+    colours = {"pick": OBSTACLE_COLOUR, "slide": OBSTACLE_COLOUR, "push": PUSH_COLOUR}
+    for mark in episode_marks(scene, steps):
+        colour = TARGET_COLOUR if mark.target else colours[mark.kind]
+        xs, ys = zip(*mark.path, strict=True)
+        ax_plan.plot(xs[:-1], ys[:-1], color=colour, linewidth=1.4, zorder=6)
+        ax_plan.annotate("", xy=mark.path[-1], xytext=mark.path[-2], zorder=6,
+                         arrowprops={"arrowstyle": "-|>", "color": colour,
+                                     "linewidth": 2.2 if mark.kind == "push" else 1.4})
+        ax_plan.annotate(mark.label, mark.anchor, textcoords="offset points",
+                         xytext=(6, 6 + 7 * (mark.number % 2)), fontsize=7, color=colour,
+                         fontweight="bold", zorder=7)
+    ax_plan.set_title("top view: the executed steps, in order", fontsize=10)
+    handles = list(ax_plan.get_legend().legend_handles) if ax_plan.get_legend() else []
+    handles += [Line2D([], [], color=OBSTACLE_COLOUR, linewidth=1.4, label="relocation"),
+                Line2D([], [], color=PUSH_COLOUR, linewidth=2.2, label="push"),
+                Line2D([], [], color=TARGET_COLOUR, linewidth=1.4, label="target out")]
+    ax_plan.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
+                   frameon=False)
+    _draw_histogram(ax_hist, scene, layout, None, None, None)
+    fig.suptitle(title if title is not None else f"{scene.name}: the episode, "
+                 f"{len(steps)} step{'s' if len(steps) != 1 else ''}")
+    return write_atomically(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120))
+
+
 # --------------------------------------------------------------- choices
 def _target_decision(plan: Plan | None) -> Decision | None:
     if plan is None:
@@ -167,7 +324,8 @@ def _default_title(scene: Scene, plan: Plan | None) -> str:
 
 # -------------------------------------------------------------- top-down
 def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
-                  direction: _Direction | None, pushes: Sequence[Push] = ()) -> None:
+                  direction: _Direction | None, pushes: Sequence[Push] = (), *,
+                  ids: bool = False) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
@@ -231,7 +389,7 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
                                 linestyle="--", linewidth=1.2, zorder=6))
 
     order = _relocation_order(plan)
-    label_ids = len(scene.objects) <= MAX_ID_LABELS
+    label_ids = ids or len(scene.objects) <= MAX_ID_LABELS
     for o in scene.objects:
         is_target = o.id == scene.target
         colour = TARGET_COLOUR if is_target else OBSTACLE_COLOUR
