@@ -26,9 +26,10 @@ from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with
 
 
-def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: frozenset[int]
-                    ) -> Choice | None:
-    """Remove the blocker of the line to the base nearest the robot, or leave along it."""
+def _line_to_base(layout: Layout, i: int, present: np.ndarray
+                  ) -> Choice | None | tuple[tuple[int, ...], list[int]]:
+    """What the baseline sees of sub-target i: its free choice when nothing blocks the line to
+    the base (None: no free direction), else the blockers and their order of removal."""
     owners, beta, gamma, _ = obstacle_intervals(layout, i, present)
     blockers = np.unique(owners[np.abs(beta) <= gamma])  # a wrapped copy never doubles one
     if blockers.size == 0:
@@ -39,14 +40,45 @@ def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: froze
             return None
         return Choice(theta=preferred_direction(free), claims_free=True)
     to_base = np.hypot(*(layout.world_xy[blockers] - layout.base_xy).T)
-    for j in blockers[np.argsort(to_base, kind="stable")].tolist():
+    return tuple(blockers.tolist()), blockers[np.argsort(to_base, kind="stable")].tolist()
+
+
+def _choose(seen: Choice | None | tuple[tuple[int, ...], list[int]],
+            excluded: frozenset[int]) -> Choice | None:
+    if not isinstance(seen, tuple):
+        return seen
+    blockers, order = seen
+    for j in order:
         if j not in excluded:
-            return Choice(theta=0.0, claims_free=False, obstacle=j,
-                          blockers=tuple(blockers.tolist()))
+            return Choice(theta=0.0, claims_free=False, obstacle=j, blockers=blockers)
     return None
+
+
+def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: frozenset[int]
+                    ) -> Choice | None:
+    """Remove the blocker of the line to the base nearest the robot, or leave along it."""
+    return _choose(_line_to_base(layout, i, present), excluded)
+
+
+class _CachedBaseline:
+    """:func:`choose_baseline`, remembering what each sub-target sees until ``present``
+    changes: only the choice among the blockers depends on ``excluded``."""
+
+    def __init__(self) -> None:
+        self.present = b""
+        self.seen: dict[int, Choice | None | tuple[tuple[int, ...], list[int]]] = {}
+
+    def __call__(self, layout: Layout, i: int, present: np.ndarray, excluded: frozenset[int]
+                 ) -> Choice | None:
+        key = present.tobytes()
+        if key != self.present:
+            self.present, self.seen = key, {}
+        if i not in self.seen:
+            self.seen[i] = _line_to_base(layout, i, present)
+        return _choose(self.seen[i], excluded)
 
 
 def plan_baseline(scene: Scene, *, layout: Layout | None = None,
                   hand: HandModel = DISC) -> Plan:
     """Plan with the straight-line baseline."""
-    return plan_with(scene, choose_baseline, "baseline", layout, hand, monotone=True)
+    return plan_with(scene, _CachedBaseline(), "baseline", layout, hand, monotone=True)

@@ -89,6 +89,8 @@ class _Run:
         # the last removal (a removal can free anything, so it forgets them all).
         self.stuck: dict[int, list[frozenset[int]]] = {}
         self.stuck_at = len(self.decisions)
+        self.slides_known: dict[int, bool] = {}
+        self.slides_at = len(self.decisions)
 
     def _known_stuck(self, i: int, ancestors: tuple[int, ...]) -> bool:
         if self.stuck_at != len(self.decisions):
@@ -149,17 +151,26 @@ class _Run:
                 return True
             if choice is None or choice.obstacle is None:
                 return False
-            before = int(present.sum())
+            before = len(self.decisions)  # every pick removes its object
             if not self.retrieve(choice.obstacle, ancestors + (i,)):
                 put_aside.add(choice.obstacle)
-            if int(present.sum()) < before:
+            if len(self.decisions) > before:
                 put_aside.clear()
 
     def _slides(self, i: int) -> bool:
-        """Whether object i, with no straight direction free, can leave by a slide-and-pull."""
+        """Whether object i, with no straight direction free, can leave by a slide-and-pull
+        (remembered until the next removal: it depends on the objects present only)."""
         layout, present = self.layout, self.present
-        return (layout.hand.slide and free_intervals(layout, i, present).shape[0] == 0
-                and free_slide(layout, i, present) is not None)
+        if not layout.hand.slide:
+            return False
+        if self.slides_at != len(self.decisions):
+            self.slides_known.clear()
+            self.slides_at = len(self.decisions)
+        known = self.slides_known.get(i)
+        if known is None:
+            known = self.slides_known[i] = (free_intervals(layout, i, present).shape[0] == 0
+                                            and free_slide(layout, i, present) is not None)
+        return known
 
     def fallback(self) -> bool:
         """Relocate the accessible non-target object nearest the base; False if there is none."""
