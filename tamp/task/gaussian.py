@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +24,7 @@ from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.geometry import Layout, wrap
 from tamp.task.hand import DISC
-from tamp.task.histogram import sector_view
+from tamp.task.histogram import SectorView, sector_view
 from tamp.task.plan import Plan
 from tamp.task.recursion import Choice, plan_with
 
@@ -52,18 +51,26 @@ class GaussianOptions:
     sigma_scale: float = 1.0
 
 
+def _density(options: GaussianOptions, view: SectorView) -> np.ndarray:
+    """The summed Gaussians per sector: a function of the sub-target and the objects present,
+    never of what is excluded."""
+    if not view.owners.size:
+        return np.zeros(view.sectors.size)
+    # one Gaussian per obstacle: a wrapped copy (robot hand) would count it twice
+    _, first = np.unique(view.owners, return_index=True)
+    sigma = options.sigma_scale * view.gamma[first]
+    offset = wrap(view.sectors[:, None] - view.beta[first][None, :])
+    return np.exp(-0.5 * (offset / sigma[None, :]) ** 2).sum(axis=1)
+
+
 def choose_gaussian(options: GaussianOptions, layout: Layout, i: int, present: np.ndarray,
-                    excluded: frozenset[int]) -> Choice | None:
-    """One Gaussian-density decision for sub-target i."""
+                    excluded: frozenset[int], density: np.ndarray | None = None
+                    ) -> Choice | None:
+    """One Gaussian-density decision for sub-target i (``density``: its :func:`_density`, when
+    the caller kept it)."""
     view = sector_view(layout, i, present, excluded)
-    if view.owners.size:
-        # one Gaussian per obstacle: a wrapped copy (robot hand) would count it twice
-        _, first = np.unique(view.owners, return_index=True)
-        sigma = options.sigma_scale * view.gamma[first]
-        offset = wrap(view.sectors[:, None] - view.beta[first][None, :])
-        density = np.exp(-0.5 * (offset / sigma[None, :]) ** 2).sum(axis=1)
-    else:
-        density = np.zeros(view.sectors.size)
+    if density is None:
+        density = _density(options, view)
     values, histogram = view.histogram(density)
     open_ = ~view.closed
     if not open_.any():
@@ -80,8 +87,29 @@ def choose_gaussian(options: GaussianOptions, layout: Layout, i: int, present: n
                   histogram=histogram)
 
 
+class _CachedGaussian:
+    """:func:`choose_gaussian`, keeping each sub-target's density until ``present`` changes:
+    the recursion asks the same sub-target again and again under other exclusions."""
+
+    def __init__(self, options: GaussianOptions) -> None:
+        self.options = options
+        self.present = b""
+        self.densities: dict[int, np.ndarray] = {}
+
+    def __call__(self, layout: Layout, i: int, present: np.ndarray, excluded: frozenset[int]
+                 ) -> Choice | None:
+        key = present.tobytes()
+        if key != self.present:
+            self.present, self.densities = key, {}
+        density = self.densities.get(i)
+        if density is None:
+            density = self.densities[i] = _density(
+                self.options, sector_view(layout, i, present, excluded))
+        return choose_gaussian(self.options, layout, i, present, excluded, density)
+
+
 def plan_gaussian(scene: Scene, options: GaussianOptions | None = None, *,
                   layout: Layout | None = None, hand: HandModel = DISC) -> Plan:
     """Plan with the Gaussian-density method."""
-    chooser = partial(choose_gaussian, options or GaussianOptions())
-    return plan_with(scene, chooser, "gaussian", layout, hand)
+    return plan_with(scene, _CachedGaussian(options or GaussianOptions()), "gaussian", layout,
+                     hand)
