@@ -25,3 +25,21 @@ def _load(name: str) -> ModuleType:
 def load_script() -> Callable[[str], ModuleType]:
     """Import a file of ``scripts/`` by name (they are not a package)."""
     return _load
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _hand_cache_of_the_session(tmp_path_factory: pytest.TempPathFactory):
+    """The suite keeps the fitted hand in a folder of its own, never the user's cache (the
+    commands the tests run inherit it)."""
+    import os
+
+    from tamp.robots.hand_cache import CACHE_ENV
+
+    folder = tmp_path_factory.mktemp("hand-cache")
+    before = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop(CACHE_ENV, None)
+    else:
+        os.environ[CACHE_ENV] = before

@@ -52,6 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 from tamp.core.grasp import MAX_BACKOFF
 from tamp.core.hand import HandKind, HandModel
 from tamp.robots.config import FingerFit, RobotConfig
+from tamp.robots.hand_cache import cached_hand
 
 __all__ = ["COLLISION_MARGIN", "FingerOpening", "HandFootprintAt", "HandGeometry",
            "PusherSizes", "fingertip_points", "fitted_opening", "footprint", "hand_geometry",
@@ -788,6 +789,13 @@ _ROW_FIELDS = ("half_width", "reach", "closed_half_width", "closed_reach", "palm
 @functools.cache
 def _hand_model(robot: RobotConfig, clearance: float, radii: tuple[float, ...],
                 stop_short: float, margin: float) -> HandModel:
+    """:func:`_fit_hand_model`, once per process and kept on disk (:mod:`hand_cache`)."""
+    return cached_hand((robot, clearance, radii, stop_short, margin), robot.urdf_path,
+                       lambda: _fit_hand_model(robot, clearance, radii, stop_short, margin))
+
+
+def _fit_hand_model(robot: RobotConfig, clearance: float, radii: tuple[float, ...],
+                    stop_short: float, margin: float) -> HandModel:
     def row(radius: float) -> NDArray[np.float64]:
         f = footprint(robot, fitted_opening(robot, radius, clearance).positions, margin)
         return np.array([getattr(f, k) for k in _ROW_FIELDS])
