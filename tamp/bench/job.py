@@ -145,7 +145,7 @@ class Job:
             area = (float(self.area[0]), float(self.area[1]))
             object.__setattr__(self, "area", None if area == GeneratorOptions.area else area)
         if self.hand is not None:
-            HandKind.parse(self.hand)
+            HandKind.from_name(self.hand)
         if self.budget not in ("count", "wall"):
             raise ValueError(f"budget must be count or wall, got {self.budget!r}")
         if self.scene_file is not None and (self.n != len(self.scene_file.scene.objects)

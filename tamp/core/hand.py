@@ -28,7 +28,7 @@ class HandKind(StrEnum):
     ROBOT = "robot"
 
     @classmethod
-    def parse(cls, value: str) -> HandKind:
+    def from_name(cls, value: str) -> HandKind:
         """The kind called ``value``; ValueError naming the known ones otherwise."""
         try:
             return cls(value)

@@ -59,4 +59,4 @@ def _fitted(model: str) -> HandModel:
 def hand_for(kind: str, model: str) -> HandModel:
     """The hand model called ``kind`` (a :class:`~tamp.core.hand.HandKind`, or its value) for
     robot ``model``."""
-    return DISC if HandKind.parse(kind) == HandKind.DISC else robot_hand(model)
+    return DISC if HandKind.from_name(kind) == HandKind.DISC else robot_hand(model)

@@ -71,7 +71,7 @@ class EpisodeOptions:
     pushes: PushPolicyOptions = field(default_factory=PushPolicyOptions)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "plan_hand", HandKind.parse(self.plan_hand))
+        object.__setattr__(self, "plan_hand", HandKind.from_name(self.plan_hand))
 
     def robot_hand(self, model: str) -> HandModel:
         """The robot hand's footprint for robot ``model``."""

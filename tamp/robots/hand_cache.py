@@ -68,7 +68,7 @@ def _from_json(text: str) -> HandModel:
     for name, value in fields.items():
         if isinstance(value, list):
             fields[name] = tuple(float(v) for v in value)
-    fields["kind"] = HandKind.parse(fields["kind"])
+    fields["kind"] = HandKind.from_name(fields["kind"])
     return HandModel(**fields)
 
 

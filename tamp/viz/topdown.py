@@ -50,6 +50,24 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 FORMATS = ("png", "svg", "pdf")
+
+
+def _output(path: str | Path) -> tuple[Path, str]:
+    """``path`` and its format; ValueError for a suffix not in :data:`FORMATS`."""
+    path = Path(path)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ValueError(f"cannot write {path.name!r}: the suffix must be one of "
+                         f"{', '.join('.' + f for f in FORMATS)}")
+    return path, fmt
+
+
+def _two_panels() -> tuple[Any, tuple[Any, Any]]:
+    """A figure with the top view on the left and the histogram on the right."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12.0, 5.4), layout="constrained")
+    return fig, tuple(fig.subplots(1, 2, width_ratios=[1.0, 1.15]))
 TARGET_COLOUR = "#2ca02c"
 OBSTACLE_COLOUR = "#d62728"
 WALL_COLOUR = "0.55"
@@ -111,18 +129,11 @@ def draw_plan(scene: Scene, plan: Plan | None, path: str | Path, *,
     Path
         ``path``.
     """
-    path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
-        raise ValueError(f"cannot write {path.name!r}: the suffix must be one of "
-                         f"{', '.join('.' + f for f in FORMATS)}")
-    from matplotlib.figure import Figure
-
+    path, fmt = _output(path)
+    fig, (ax_plan, ax_hist) = _two_panels()
     layout = Layout.from_scene(scene, hand)
     decision = _target_decision(plan)
     direction = _direction(layout, decision)
-    fig = Figure(figsize=(12.0, 5.4), layout="constrained")
-    ax_plan, ax_hist = fig.subplots(1, 2, width_ratios=[1.0, 1.15])
     _draw_topdown(ax_plan, scene, layout, plan, direction, pushes)
     _draw_histogram(ax_hist, scene, layout, decision, None if plan is None else plan.method,
                     direction)
@@ -251,17 +262,11 @@ def draw_episode(scene: Scene, steps: Sequence[ExecutedStep], path: str | Path, 
     Path
         ``path``.
     """
-    path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
-        raise ValueError(f"cannot write {path.name!r}: the suffix must be one of "
-                         f"{', '.join('.' + f for f in FORMATS)}")
-    from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
+    path, fmt = _output(path)
+    fig, (ax_plan, ax_hist) = _two_panels()
     layout = Layout.from_scene(scene, hand)
-    fig = Figure(figsize=(12.0, 5.4), layout="constrained")
-    ax_plan, ax_hist = fig.subplots(1, 2, width_ratios=[1.0, 1.15])
     _draw_topdown(ax_plan, scene, layout, None, None, ids=True)
     colours = {"pick": OBSTACLE_COLOUR, "slide": OBSTACLE_COLOUR, "push": PUSH_COLOUR}
     for mark in episode_marks(scene, steps):
