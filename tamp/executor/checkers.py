@@ -27,8 +27,8 @@ class Checkers:
     ``near`` are the objects standing within the margin of the one to pick (generated scenes
     let footprints touch). Its pull-out starts inside their margin, so the lift and the
     retreat are checked by ``pulling_lift`` and ``pulling``, which let the held object be near
-    them; :func:`plan_pick` only pulls along directions that move away from every one of them,
-    so the gap never shrinks.
+    them; :meth:`tamp.executor.pick.PickPlanner.plan` only pulls along directions that move
+    away from every one of them, so the gap never shrinks.
 
     ``preshape`` is the hand's opening for this object (the fitted opening,
     :func:`tamp.robots.hand.fitted_opening`; default the robot's named preshape): the hand
