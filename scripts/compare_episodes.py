@@ -52,7 +52,7 @@ def _record(out: Path, ns: list[int], seeds: int, methods: list[str], physics: b
             jobs: int) -> None:
     done = set()
     if out.exists():
-        done = {(r["n"], r["seed"], r["method"]) for r in map(json.loads, out.open())}
+        done = {(r["n"], r["seed"], r["method"], r["mode"]) for r in map(json.loads, out.open())}
     with tempfile.TemporaryDirectory() as tmp:
         todo = []
         for n in ns:
@@ -60,8 +60,9 @@ def _record(out: Path, ns: list[int], seeds: int, methods: list[str], physics: b
                 scene = Path(tmp) / f"n{n}-s{seed}.json"
                 subprocess.run(["tamp", "gen", "--n", str(n), "--seed", str(seed), "-o",
                                 str(scene)], check=True, capture_output=True)
+                mode = "physics" if physics else "kinematic"
                 todo += [(scene, n, seed, m, physics) for m in methods
-                         if (n, seed, m) not in done]
+                         if (n, seed, m, mode) not in done]
         with ThreadPoolExecutor(max_workers=jobs) as pool:
             for row in pool.map(lambda args: _episode(*args), todo):
                 with out.open("a") as f:

@@ -3,7 +3,7 @@
 Over a 2 cm grid of positions of a 7.5 cm cylinder standing alone in the default shelf (the
 whole footprint inside the 0.5 m x 0.5 m object area), take every pull-out direction on a 5 deg
 step that the planar exact test allows for the robot's hand: its 70 deg cone
-(:data:`tamp.task.hand.SEARCH_CONE_DEG`) intersected with the side walls' window for the
+(:data:`tamp.task.angles.SEARCH_CONE_DEG`) intersected with the side walls' window for the
 hand's corridor (directions whose straight pull-out crosses a side wall are slide-and-pulls,
 planned elsewhere, and are left out). Each case asks for the grasp the executor's pick plans
 (:func:`tamp.executor.pick.closable_grasp`): the hand opened to fit the cylinder

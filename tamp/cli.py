@@ -23,8 +23,7 @@ import click
 from click.core import ParameterSource
 
 from tamp import limits
-from tamp.core.hand import HandKind
-from tamp.executor.hand import EPISODE_HAND
+from tamp.core.hand import EPISODE_HAND, HandKind
 from tamp.outputs import FIGURE_FORMATS, check_file, check_folder
 from tamp.paths import DEFAULT_SCENE
 from tamp.scenario import load_scene
@@ -87,7 +86,7 @@ def user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
             if isinstance(exc, OSError) and exc.filename is not None:
                 message = f"{exc.filename}: {exc.strerror}"
-            raise UserError(one_line(message)) from None
+            raise UserError(message) from None  # _error makes it one line
 
     return wrapper
 

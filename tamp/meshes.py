@@ -62,9 +62,10 @@ def load_mesh(path: Path, where: str) -> tuple[np.ndarray, np.ndarray]:
         # unprocessed first: processing drops non-finite vertices (and their faces) silently
         mesh = trimesh.load(path, force="mesh", process=False)
         raw = np.asarray(mesh.vertices, dtype=float).reshape(-1, 3)
-        if not np.isfinite(raw).all():
+        finite = np.isfinite(raw).all(axis=1)
+        if not finite.all():
             raise refuse(f"holds non-finite vertices (the first is vertex "
-                         f"{int(np.flatnonzero(~np.isfinite(raw).all(axis=1))[0]) + 1})")
+                         f"{int(np.flatnonzero(~finite)[0]) + 1})")
         mesh.process()  # what trimesh.load does by default: merge duplicate vertices
         vertices = np.asarray(mesh.vertices, dtype=float).reshape(-1, 3)
         faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
@@ -75,8 +76,6 @@ def load_mesh(path: Path, where: str) -> tuple[np.ndarray, np.ndarray]:
     if len(vertices) < 4 or len(faces) < 1:
         raise refuse(f"cannot read mesh: no solid in it ({len(vertices)} vertices, "
                      f"{len(faces)} faces)")
-    if not np.isfinite(vertices).all():
-        raise refuse("holds non-finite vertices")
     if (faces < 0).any() or (faces >= len(vertices)).any():
         raise refuse("has faces that index no vertex")
     extent = vertices.max(axis=0) - vertices.min(axis=0)

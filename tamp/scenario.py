@@ -224,14 +224,7 @@ def load_scene(path: str | Path) -> Scene:
     checked (:func:`tamp.meshes.check_meshes`), relative paths resolved from the
     file's folder.
     """
-    path = Path(path)
-    data = read_scene_json(path)
-    if isinstance(data, Mapping) and "scene" in data:  # a scenario file: a scene plus events
-        return Scenario.load(path).scene
-    try:
-        return finish_loading(Scene.from_dict(data), path)
-    except SceneError as exc:
-        raise SceneError(f"{path}: {exc}") from None
+    return Scenario.load(path).scene
 
 
 def finish_loading(scene: Scene, path: Path) -> Scene:

@@ -259,7 +259,7 @@ def test_library_warnings_have_the_commands_one_format(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------ one hand everywhere
 def test_plan_show_run_and_demo_default_to_the_same_hand() -> None:
-    from tamp.executor.hand import EPISODE_HAND
+    from tamp.core.hand import EPISODE_HAND
 
     for command in ("plan", "show", "run", "demo"):
         option = next(p for p in main.commands[command].params if p.name == "hand")

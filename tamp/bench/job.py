@@ -34,6 +34,7 @@ Keys (what resume compares):
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 import threading
@@ -43,9 +44,9 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-from tamp.core.hand import HandKind
+from tamp.core.hand import EPISODE_HAND, HandKind
 from tamp.executor.actions import RecoveryKind
-from tamp.executor.hand import EPISODE_HAND, hand_for
+from tamp.executor.hand import hand_for
 from tamp.generator import GeneratorOptions, generate
 from tamp.scenario import load_scene
 from tamp.scene import Scene
@@ -203,14 +204,19 @@ class Job:
 
 
 def versions() -> dict[str, str]:
-    """Package versions that decide a result."""
-    out = {}
+    """Package versions that decide a result (read once per process)."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> tuple[tuple[str, str], ...]:
+    out = []
     for name in ("vfh-tamp", "pybullet", "ompl", "numpy"):
         try:
-            out[name] = version(name)
+            out.append((name, version(name)))
         except PackageNotFoundError:
-            out[name] = "unknown"
-    return out
+            out.append((name, "unknown"))
+    return tuple(out)
 
 
 def gaussian_threshold(method: str) -> float | None:

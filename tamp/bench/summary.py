@@ -9,8 +9,7 @@ from __future__ import annotations
 import statistics
 from typing import Any
 
-from tamp.core.hand import HandKind
-from tamp.executor.hand import EPISODE_HAND
+from tamp.core.hand import EPISODE_HAND, HandKind
 
 METHOD_ORDER = ("baseline", "gaussian", "vfh", "optimal")
 

@@ -14,7 +14,7 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["HandKind", "HandModel"]
+__all__ = ["EPISODE_HAND", "HandKind", "HandModel"]
 
 
 class HandKind(StrEnum):
@@ -35,6 +35,10 @@ class HandKind(StrEnum):
         except ValueError:
             known = ", ".join(k.value for k in cls)
             raise ValueError(f"unknown hand {value!r} (known: {known})") from None
+
+
+#: The hand every command and episode plans for unless told (``--hand``).
+EPISODE_HAND = HandKind.ROBOT
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tamp.core.hand import HandKind, HandModel
+from tamp.core.hand import EPISODE_HAND, HandKind, HandModel
 from tamp.executor.arm import MotionSettings
-from tamp.executor.hand import EPISODE_HAND, robot_hand
+from tamp.executor.hand import robot_hand
 from tamp.executor.policy import PolicyOptions
 from tamp.executor.push_policy import PushPolicyOptions
 

@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass, replace
 
 from tamp.core.grasp import GraspPoses, HeldObject
-from tamp.core.hand import HandModel
+from tamp.core.hand import HandKind, HandModel
 from tamp.core.segment import Segment, SegmentKind
 from tamp.executor.actions import (
     ActionPlan,
@@ -72,13 +72,18 @@ class Faults:
 
     def take_ik(self) -> bool:
         """Whether to inject an IK failure now (one fewer left)."""
-        self.ik, taken = max(self.ik - 1, 0), self.ik > 0
+        self.ik, taken = _take(self.ik)
         return taken
 
     def take_planner(self) -> bool:
         """Whether to inject a planner timeout now (one fewer left)."""
-        self.planner, taken = max(self.planner - 1, 0), self.planner > 0
+        self.planner, taken = _take(self.planner)
         return taken
+
+
+def _take(left: int) -> tuple[int, bool]:
+    """What is left after one more is taken from ``left``, and whether one was."""
+    return max(left - 1, 0), left > 0
 
 
 def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start,
@@ -160,7 +165,7 @@ def _hand_at(arm: Arm, hand: HandModel, opening: tuple[float, ...], radius: floa
     the hand really comes in with (measured on the URDF, margin included).
     """
     f = footprint(arm.world.robot, opening, arm.settings.margin)
-    return HandModel("robot", radii=(radius,), half_width=(f.half_width,),
+    return HandModel(HandKind.ROBOT, radii=(radius,), half_width=(f.half_width,),
                      reach=(f.reach,), closed_half_width=(f.closed_half_width,),
                      closed_reach=(f.closed_reach,), palm_half_width=f.palm_half_width,
                      stop_short=hand.stop_short)

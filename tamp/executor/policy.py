@@ -69,7 +69,6 @@ from tamp.task.slide import Slide
 __all__ = ["History", "PolicyOptions", "RoundPolicy", "candidates"]
 
 
-
 @dataclass(frozen=True)
 class PolicyOptions:
     """The recovery policy's knobs.

@@ -127,7 +127,8 @@ class PushPolicy:
     misses : int
         Time-saving pushes planned in vain so far.
     order : RoundOrder
-        The footprint search's order for the last observation (:meth:`observe`).
+        The footprint search's order for the last observation (:meth:`observe`), searched the
+        first time a decision needs it.
     """
 
     def __init__(self, hand: HandModel, options: PushPolicyOptions | None = None) -> None:
@@ -136,14 +137,20 @@ class PushPolicy:
         self.left = self.options.max_pushes
         self.refused: set[PushKey] = set()
         self.misses = 0
-        self.order = RoundOrder(None, 0.0)
         self._scene: Scene | None = None
+        self._order: RoundOrder | None = None
 
     def observe(self, scene: Scene) -> None:
         """Choose from now on for ``scene``: every push decision of the round reads its order
         (and its cone)."""
-        self._scene = scene
-        self.order = round_order(scene, self.hand)
+        self._scene, self._order = scene, None
+
+    @property
+    def order(self) -> RoundOrder:
+        if self._order is None:
+            assert self._scene is not None, "observe() a scene first"
+            self._order = round_order(self._scene, self.hand)
+        return self._order
 
     @property
     def must_push(self) -> bool:
@@ -160,11 +167,10 @@ class PushPolicy:
         """Whether to look for a push that saves robot time over ``found`` (an obstacle's
         pick, with more picks to come)."""
         assert self._scene is not None, "observe() a scene first"
-        picks = self.order.picks
         return (self.options.time_pushes and self.left > self.options.reserve
                 and self.misses < self.options.time_misses
                 and found.action.object != self._scene.target
-                and picks is not None and picks >= 2)
+                and (self.order.picks or 0) >= 2)
 
     def saving(self, instead: ActionPlan) -> PushRound:
         """The round's one push that may save robot time over the planned pick ``instead``."""
@@ -194,15 +200,18 @@ class PushRound:
         self.instead = instead
         self.reason = why
         self.recoveries: list[Recovery] = []
-        tries = policy.options.tries if instead is None else 1
-        ranked = pushes_to_try(scene, policy.hand, policy.order, policy.refused,
-                               saving=instead is not None)
-        self._ranked = itertools.islice(ranked, tries)
+        self._scene = scene
+        self._ranked: Iterator[tuple[Push, int]] = iter(())
         self._current: tuple[Push, int] | None = None
 
     def start(self) -> PushAction | None:
-        if self.policy.left <= 0:
+        policy = self.policy
+        if policy.left <= 0:
             return None
+        tries = policy.options.tries if self.instead is None else 1
+        ranked = pushes_to_try(self._scene, policy.hand, policy.order, policy.refused,
+                               saving=self.instead is not None)
+        self._ranked = itertools.islice(ranked, tries)
         return self._next()
 
     def after(self, failure: PlanFailure) -> PushAction | None:

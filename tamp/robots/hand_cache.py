@@ -20,8 +20,9 @@ import json
 import logging
 import os
 from collections.abc import Callable, Sequence
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+
+import numpy as np
 
 from tamp.core.hand import HandKind, HandModel
 from tamp.outputs import write_text
@@ -52,10 +53,7 @@ def _digest(inputs: Sequence[object], urdf: Path) -> str:
     h.update(urdf.read_bytes())
     for name in _SOURCES:
         h.update((_PACKAGE / name).read_bytes())
-    try:
-        h.update(version("numpy").encode())
-    except PackageNotFoundError:
-        h.update(b"numpy unknown")
+    h.update(np.__version__.encode())
     return h.hexdigest()[:32]
 
 

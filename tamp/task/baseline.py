@@ -54,15 +54,10 @@ def _choose(seen: Choice | None | tuple[tuple[int, ...], list[int]],
     return None
 
 
-def choose_baseline(layout: Layout, i: int, present: np.ndarray, excluded: frozenset[int]
-                    ) -> Choice | None:
-    """Remove the blocker of the line to the base nearest the robot, or leave along it."""
-    return _choose(_line_to_base(layout, i, present), excluded)
-
-
 class _CachedBaseline:
-    """:func:`choose_baseline`, remembering what each sub-target sees until ``present``
-    changes: only the choice among the blockers depends on ``excluded``."""
+    """The baseline's choice: remove the blocker of the line to the base nearest the robot, or
+    leave along it (:func:`_line_to_base`, :func:`_choose`). What each sub-target sees is kept
+    until ``present`` changes: only the choice among the blockers depends on ``excluded``."""
 
     def __init__(self) -> None:
         self.present = b""

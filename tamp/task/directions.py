@@ -47,7 +47,6 @@ class Directions:
         return self.slides[k] if self.slides else None
 
 
-
 def directions(scene: Scene, layout: Layout, decision: Decision, hand: HandModel, *,
                step_deg: float = 5.0, max_directions: int = 8, max_blocked: int = 3
                ) -> Directions:

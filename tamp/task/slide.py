@@ -128,28 +128,20 @@ class SlideLayout(Protocol):
     """What the slide tables read of a layout: :class:`tamp.task.geometry.Layout` (which keeps
     its tables and imports this module; this module does not import it)."""
 
+    world_xy: np.ndarray
+    radius: np.ndarray
+    base_xy: np.ndarray
+    half_angle: float
+    shelf_width: float
+    phi0: np.ndarray
+    beta: Any
+    gamma: Any
+    corridor: np.ndarray
+    hand: HandModel
+
     @property
     def n(self) -> int: ...
-    @property
-    def world_xy(self) -> np.ndarray: ...
-    @property
-    def radius(self) -> np.ndarray: ...
-    @property
-    def base_xy(self) -> np.ndarray: ...
-    @property
-    def half_angle(self) -> float: ...
-    @property
-    def shelf_width(self) -> float: ...
-    @property
-    def phi0(self) -> np.ndarray: ...
-    @property
-    def beta(self) -> Any: ...
-    @property
-    def gamma(self) -> Any: ...
-    @property
-    def corridor(self) -> np.ndarray: ...
-    @property
-    def hand(self) -> HandModel: ...
+
     def slide_table(self, i: int) -> SlideTable: ...
 
 

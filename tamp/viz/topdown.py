@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tamp.core.hand import HandModel
-from tamp.outputs import write_atomically
+from tamp.outputs import FIGURE_FORMATS, write_atomically
 from tamp.scene import Scene
 from tamp.task.geometry import (
     Layout,
@@ -49,16 +49,16 @@ from tamp.task.sweep import min_blockers
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-FORMATS = ("png", "svg", "pdf")
 
 
 def _output(path: str | Path) -> tuple[Path, str]:
-    """``path`` and its format; ValueError for a suffix not in :data:`FORMATS`."""
+    """``path`` and its format; ValueError for a suffix not in
+    :data:`~tamp.outputs.FIGURE_FORMATS`."""
     path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
+    if path.suffix.lower() not in FIGURE_FORMATS:
         raise ValueError(f"cannot write {path.name!r}: the suffix must be one of "
-                         f"{', '.join('.' + f for f in FORMATS)}")
+                         f"{', '.join(FIGURE_FORMATS)}")
+    fmt = path.suffix.lower()[1:]
     return path, fmt
 
 
