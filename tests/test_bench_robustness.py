@@ -24,16 +24,19 @@ from tamp.bench.report import write_reports
 from tamp.bench.runner import read_records, run_batch
 from tamp.cli import main
 
-#: An episode process: appends "time pid key" to $STARTED, sleeps $SLEEP s, returns a record.
+#: An episode process: appends "time pid key" to $STARTED (the time it was launched, read before
+#: its imports), sleeps $SLEEP s, returns a record.
 FAKE_CHILD = textwrap.dedent("""
-    import os, pickle, sys, time
+    import time
+    launched = time.time()
+    import os, pickle, sys
     from dataclasses import replace
     from tamp.bench.process import PARENT_ENV, die_with_parent
     from tamp.bench.job import run_job
     die_with_parent(int(os.environ[PARENT_ENV]))
     job = pickle.load(sys.stdin.buffer)
     with open(os.environ["STARTED"], "a") as fh:
-        fh.write(f"{time.time()} {os.getpid()} {job.key}\\n")
+        fh.write(f"{launched} {os.getpid()} {job.key}\\n")
     time.sleep(float(os.environ["SLEEP"]))
     record = run_job(replace(job, mode="planar"))
     record.update(key=job.key, mode=job.mode)
