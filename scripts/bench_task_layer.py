@@ -92,7 +92,7 @@ def main() -> None:
     parser.add_argument("--speed-n", type=int, nargs="+", default=list(SPEED_N))
     parser.add_argument("--quality-n", type=int, nargs="+", default=list(QUALITY_N))
     args = parser.parse_args()
-    hand = hand_for(args.hand, "jaco6")
+    hand = hand_for(args.hand, generate(GeneratorOptions(n=4), 0))  # the benches' shelf
     print(f"# Task-layer benchmark ({platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()})\n")
     print(f"Hand: {args.hand}. Relocations over {args.scenes} generated scenes per N (blocked "

@@ -253,7 +253,7 @@ def _hand_option(default: HandKind) -> Callable[[Callable[..., Any]], Callable[.
 def _hand(kind: str, scene: Scene) -> Any:
     from tamp.executor.hand import hand_for
 
-    return hand_for(kind, scene.robot.model)
+    return hand_for(kind, scene)
 
 
 _PLAN_HELP = """Plan which obstacles to relocate, in which order, for each SCENE.

@@ -28,6 +28,23 @@ def load_script() -> Callable[[str], ModuleType]:
 
 
 @pytest.fixture(scope="session", autouse=True)
+def _no_reach_measured_unasked():
+    """A scene whose robot, mount or shelf has no shipped reach model plans without one in
+    the suite: measuring it takes minutes (tests of the measurement call it themselves)."""
+    import os
+
+    from tamp.executor.reach import MEASURE_ENV
+
+    before = os.environ.get(MEASURE_ENV)
+    os.environ[MEASURE_ENV] = "0"
+    yield
+    if before is None:
+        os.environ.pop(MEASURE_ENV, None)
+    else:
+        os.environ[MEASURE_ENV] = before
+
+
+@pytest.fixture(scope="session", autouse=True)
 def _hand_cache_of_the_session(tmp_path_factory: pytest.TempPathFactory):
     """The suite keeps the fitted hand in a folder of its own, never the user's cache (the
     commands the tests run inherit it)."""

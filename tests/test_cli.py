@@ -305,7 +305,7 @@ def test_the_demo_plans_as_run_and_plan_do(monkeypatch, tmp_path: Path) -> None:
     options = seen["options"]
     assert options.plan_hand == "robot"
     planned = CliRunner().invoke(main, ["plan", str(DEFAULT_SCENE), "--json"])
-    hand = hand_for(options.plan_hand, seen["scene"].robot.model)
+    hand = hand_for(options.plan_hand, seen["scene"])
     assert plan(seen["scene"], options.method, hand=hand).relocations == tuple(
         json.loads(planned.output)["relocations"])
 

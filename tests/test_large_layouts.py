@@ -44,7 +44,7 @@ def test_near_first_accessibility_equals_the_full_test(hand: str, monkeypatch) -
     from tamp.executor.hand import hand_for
 
     scene = generate(GeneratorOptions.for_count(150), 2)
-    model = hand_for(hand, scene.robot.model)
+    model = hand_for(hand, scene, reach=False)  # a shelf too large to measure
     monkeypatch.setattr(geometry, "DENSE_LIMIT", 10)
     layout = Layout.from_scene(scene, model)
     rng = np.random.default_rng(0)

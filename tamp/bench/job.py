@@ -272,7 +272,7 @@ def failed_record(job: Job, reason: str) -> dict[str, Any]:
 def _run(job: Job) -> dict[str, Any]:
     scene = job.scene()
     if job.mode == "planar":
-        result = plan(scene, job.method, hand=hand_for(job.plan_hand, scene.robot.model))
+        result = plan(scene, job.method, hand=hand_for(job.plan_hand, scene))
         relocations = None if result.relocations is None else len(result.relocations)
         return {"success": result.feasible, "failure_reason": result.reason,
                 "relocations": relocations,

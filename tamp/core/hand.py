@@ -14,6 +14,8 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tamp.core.reach import ReachModel
+
 __all__ = ["EPISODE_HAND", "HandKind", "HandModel"]
 
 
@@ -73,6 +75,10 @@ class HandModel:
         Whether an object may leave by a slide-and-pull where the side walls close the
         straight pull (:mod:`tamp.task.slide`). Only for the robot's hand: the disc is the
         paper's model, straight pulls only.
+    arm_reach : ReachModel, optional
+        Which pull-out directions the arm reaches from each point of the shelf floor, for the
+        robot and mount in use (:mod:`tamp.core.reach`); ``None``: every direction of the
+        cone. Only for the robot's hand.
     """
 
     kind: HandKind = HandKind.DISC
@@ -86,6 +92,7 @@ class HandModel:
     clearance: float = 0.0
     cone_deg: float = 0.0
     slide: bool = False
+    arm_reach: ReachModel | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -94,8 +101,9 @@ class HandModel:
             known = " or ".join(repr(k.value) for k in HandKind)
             raise ValueError(f"hand kind must be {known}, got {self.kind!r}") from None
         if self.kind == HandKind.DISC:
-            if self.slide:
-                raise ValueError("the disc hand is the paper's model: it does not slide")
+            if self.slide or self.arm_reach is not None:
+                raise ValueError("the disc hand is the paper's model: it does not slide and "
+                                 "knows no arm")
             return
         n = len(self.radii)
         tables = (self.half_width, self.reach, self.closed_half_width, self.closed_reach)

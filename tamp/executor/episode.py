@@ -92,7 +92,7 @@ class _Episode:
         world.set_fingers("preshape")
         self.controller = Controller(world, ControlOptions(physics=options.physics), on_frame)
         self.interpreter = SegmentInterpreter(world, self.controller)
-        hand = options.robot_hand(self.scene0.robot.model)
+        hand = options.robot_hand(self.scene0)
         self.policy_options = replace(options.policy, hand=hand)
         self.task_hand = DISC if options.plan_hand == HandKind.DISC else hand
         # the policy plans a neighbour chain and in-shelf spots for the same hand

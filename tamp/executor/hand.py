@@ -16,12 +16,14 @@ import functools
 from dataclasses import replace
 
 from tamp.core.hand import HandKind, HandModel
+from tamp.executor.reach import reach_for
 from tamp.robots import get_robot
 from tamp.robots.hand import hand_model
+from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG
 from tamp.task.hand import DISC, PRESHAPED
 
-__all__ = ["hand_for", "robot_hand"]
+__all__ = ["hand_for", "robot_hand", "with_reach"]
 
 
 
@@ -49,7 +51,18 @@ def _fitted(model: str) -> HandModel:
     return replace(hand_model(get_robot(model)), cone_deg=SEARCH_CONE_DEG, slide=True)
 
 
-def hand_for(kind: str, model: str) -> HandModel:
+def with_reach(hand: HandModel, scene: Scene) -> HandModel:
+    """``hand`` knowing the arm's reach for ``scene``'s robot, mount and shelf
+    (:func:`tamp.executor.reach.reach_for`); the disc is the paper's and knows no arm."""
+    if hand.is_disc:
+        return hand
+    return replace(hand, arm_reach=reach_for(scene, replace(hand, arm_reach=None)))
+
+
+def hand_for(kind: str, scene: Scene, *, reach: bool = True) -> HandModel:
     """The hand model called ``kind`` (a :class:`~tamp.core.hand.HandKind`, or its value) for
-    robot ``model``."""
-    return DISC if HandKind.from_name(kind) == HandKind.DISC else robot_hand(model)
+    ``scene``'s robot; with ``reach``, the robot's hand knows the arm's reach there."""
+    if HandKind.from_name(kind) == HandKind.DISC:
+        return DISC
+    hand = robot_hand(scene.robot.model)
+    return with_reach(hand, scene) if reach else hand

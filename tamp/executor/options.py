@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 
 from tamp.core.hand import EPISODE_HAND, HandKind, HandModel
 from tamp.executor.arm import MotionSettings
-from tamp.executor.hand import robot_hand
+from tamp.executor.hand import robot_hand, with_reach
 from tamp.executor.policy import PolicyOptions
 from tamp.executor.push_policy import PushPolicyOptions
+from tamp.scene import Scene
 
 __all__ = ["EpisodeOptions"]
 
@@ -53,6 +54,10 @@ class EpisodeOptions:
         the plans the disc makes (docs/design.md, "The hand's footprint").
     pushes : PushPolicyOptions
         The push policy's knobs (``max_pushes=0``: grasps only).
+    reach : bool
+        The robot hand knows the arm's reach (docs/design.md, "Reach"): the task layer, the
+        footprint search and the recovery policy never ask for a direction the arm's reach
+        model says it cannot reach. Unused with an explicit :attr:`hand`.
     """
 
     method: str = "vfh"
@@ -69,15 +74,18 @@ class EpisodeOptions:
     hand: HandModel | None = None
     hand_radius: float | None = None
     pushes: PushPolicyOptions = field(default_factory=PushPolicyOptions)
+    reach: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "plan_hand", HandKind.from_name(self.plan_hand))
 
-    def robot_hand(self, model: str) -> HandModel:
-        """The robot hand's footprint for robot ``model``."""
+    def robot_hand(self, scene: Scene) -> HandModel:
+        """The robot hand's footprint for ``scene``'s robot, knowing the arm's reach there
+        unless :attr:`reach` is off."""
         if self.hand is not None:
             return self.hand
-        return robot_hand(model, fitted=self.motion.fit_fingers)
+        hand = robot_hand(scene.robot.model, fitted=self.motion.fit_fingers)
+        return with_reach(hand, scene) if self.reach else hand
 
     @property
     def mode(self) -> str:

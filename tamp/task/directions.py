@@ -69,13 +69,17 @@ def directions(scene: Scene, layout: Layout, decision: Decision, hand: HandModel
     grid_thetas = cone_offsets(cone_deg).tolist()
     grid_phis = wrap(phi0 + np.array(grid_thetas))
     open_ = leaves_between_walls(scene, decision.object, grid_phis, DISC)  # the object's corridor
+    if hand.arm_reach is not None:
+        obj = scene.object(decision.object)
+        open_ &= hand.arm_reach.reaches(obj.x, obj.y, grid_phis)
     keys, phis = [], []
     for theta, phi, is_open in zip(grid_thetas, grid_phis.tolist(), open_.tolist(), strict=True):
         if is_open:
             inside = any(lo <= theta <= hi for lo, hi in free)
             keys.append((not inside, abs(theta - planned), theta))
             phis.append(phi)
-    if abs(planned) <= half + 1e-9 and decision.slide is None:
+    if abs(planned) <= half + 1e-9 and decision.slide is None and _reached(
+            scene, decision.object, hand, phi0 + planned):
         keys.append((False, 0.0, planned))
         phis.append(float(wrap(phi0 + planned)))
     # key: (hits, rank, distance from the planned direction, theta); rank 0 inside the free
@@ -106,6 +110,14 @@ def directions(scene: Scene, layout: Layout, decision: Decision, hand: HandModel
     slides = tuple(slide for _, _, slide in chosen)
     return Directions(tuple(phi for _, phi, _ in chosen), blockers,
                       slides if any(slides) else ())
+
+
+def _reached(scene: Scene, object_id: str, hand: HandModel, phi: float) -> bool:
+    """Whether the arm reaches ``object_id``'s pull-out along ``phi`` (yes without a model)."""
+    if hand.arm_reach is None:
+        return True
+    obj = scene.object(object_id)
+    return bool(hand.arm_reach.reaches(obj.x, obj.y, phi))
 
 
 def _free_slides(scene: Scene, layout: Layout, i: int, hand: HandModel

@@ -176,6 +176,11 @@ class Layout:
     corridor : ndarray, shape (N,)
         Half-width c_i of the corridor each object leaves through (m): r_i + r_s + r_g for
         the disc, the hand's strip half-width for the robot's hand.
+    unreachable : tuple of (ndarray, ndarray)
+        Per object, the disjoint open intervals (approach frame, rad; starts, ends, sorted) of
+        directions the arm does not reach from where it stands (``hand.arm_reach``,
+        :meth:`~tamp.core.reach.ReachModel.missed_directions`): fixed blockers like the walls,
+        never removed. Empty without a reach model.
 
     What is computed on first use and then kept (never part of its value): the slide-and-pull
     tables (:meth:`slide_table`, :meth:`build_slide_tables`) and the layouts of the same scene
@@ -198,6 +203,7 @@ class Layout:
     window: np.ndarray
     hand: HandModel = DISC
     corridor: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    unreachable: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
     _slide_tables: dict[int, SlideTable] = field(default_factory=dict, init=False, repr=False)
     _other_hands: dict[HandModel, Layout] = field(default_factory=dict, init=False, repr=False)
 
@@ -234,7 +240,8 @@ class Layout:
                    gripper_radius=r_g, safety_margin=r_s, half_angle=half_angle,
                    shelf_width=scene.shelf.width, target=scene.ids.index(scene.target),
                    phi0=phi0, distance=pairs[0], beta=pairs[1], gamma=pairs[2], window=window,
-                   hand=hand, corridor=corridor)
+                   hand=hand, corridor=corridor,
+                   unreachable=_unreachable(hand, world_xy, phi0))
 
     @property
     def n(self) -> int:
@@ -273,6 +280,44 @@ class Layout:
         if other is None:
             other = self._other_hands[hand] = Layout.from_scene(scene, hand)
         return other
+
+
+def _unreachable(hand: HandModel, world_xy: np.ndarray, phi0: np.ndarray
+                 ) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Per object, the directions out of the arm's reach (approach frame, rad), as open
+    intervals; none without a reach model."""
+    reach = hand.arm_reach
+    if reach is None:
+        return ()
+    missed = reach.missed_at(world_xy[:, 0], world_xy[:, 1])
+    centres = reach.grid_phis
+    step = math.radians(reach.step_deg)
+    out = []
+    for i in range(len(phi0)):
+        theta = np.sort(wrap(centres[missed[i]] - phi0[i]))
+        # merged into disjoint intervals: neighbouring grid directions' intervals overlap,
+        # and an owner's intervals must not (optimal's segments toggle each owner's bit)
+        starts, ends = [], []
+        for t in theta.tolist():
+            if ends and t - step <= ends[-1]:
+                ends[-1] = t + step
+            else:
+                starts.append(t - step)
+                ends.append(t + step)
+        pair = (np.array(starts), np.array(ends))
+        for a in pair:
+            a.flags.writeable = False
+        out.append(pair)
+    return tuple(out)
+
+
+def fixed_intervals(layout: Layout, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """The open intervals (approach frame, rad; starts, ends) that close object i's
+    directions whatever is removed, beyond its window: the directions out of the arm's
+    reach (empty without a reach model)."""
+    if not layout.unreachable:
+        return np.empty(0), np.empty(0)
+    return layout.unreachable[i]
 
 
 def layout_for(scene: Scene, layout: Layout | None = None, hand: HandModel = DISC) -> Layout:
@@ -362,12 +407,17 @@ def wall_window(layout: Layout, i: int) -> tuple[float, float]:
 
 
 def trapped(layout: Layout) -> np.ndarray:
-    """Mask of the objects the walls and the cone leave no way out at all: never retrievable.
+    """Mask of the objects the walls, the cone and the arm's reach leave no way out at all:
+    never retrievable as they stand.
 
     With a hand that slides, an object whose straight directions the walls all close is not
     trapped while some slide-and-pull of it exists (:mod:`tamp.task.slide`).
     """
     closed = layout.window[:, 1] - layout.window[:, 0] <= MIN_FREE_WIDTH
+    if layout.unreachable:  # the arm reaches none of the directions the walls leave
+        for i in np.flatnonzero(~closed).tolist():
+            closed[i] = subtract_intervals(open_window(layout, i),
+                                           *fixed_intervals(layout, i)).shape[0] == 0
     if layout.hand.slide:
         which = np.flatnonzero(closed).tolist()
         layout.build_slide_tables(which)  # one sweep for all of them
@@ -392,7 +442,9 @@ def free_intervals(layout: Layout, i: int, present: np.ndarray) -> np.ndarray:
         :data:`MIN_FREE_WIDTH`; empty when object i is inaccessible.
     """
     _, beta, gamma, _ = obstacle_intervals(layout, i, present)
-    return subtract_intervals(open_window(layout, i), beta - gamma, beta + gamma)
+    fixed_starts, fixed_ends = fixed_intervals(layout, i)
+    return subtract_intervals(open_window(layout, i), np.concatenate([beta - gamma, fixed_starts]),
+                              np.concatenate([beta + gamma, fixed_ends]))
 
 
 def subtract_intervals(window: tuple[float, float], starts: np.ndarray, ends: np.ndarray
@@ -435,6 +487,7 @@ def _closed_by_neighbours(layout: Layout, i: int, present: np.ndarray) -> bool:
     window = open_window(layout, i)
     if window[1] - window[0] <= MIN_FREE_WIDTH:
         return True
+    fixed_starts, fixed_ends = fixed_intervals(layout, i)
     rows = layout.beta.rows
     delta = layout.world_xy - layout.world_xy[i]
     squared = delta[:, 0] ** 2 + delta[:, 1] ** 2
@@ -448,7 +501,8 @@ def _closed_by_neighbours(layout: Layout, i: int, present: np.ndarray) -> bool:
             beta = np.concatenate([beta, beta[wraps] + np.where(beta[wraps] > 0.0, -2.0 * math.pi,
                                                                 2.0 * math.pi)])
             gamma = np.concatenate([gamma, gamma[wraps]])
-        if subtract_intervals(window, beta - gamma, beta + gamma).shape[0] == 0:
+        if subtract_intervals(window, np.concatenate([beta - gamma, fixed_starts]),
+                              np.concatenate([beta + gamma, fixed_ends])).shape[0] == 0:
             return True
     return False
 

@@ -1,7 +1,8 @@
 """The 1-degree sector grid over the workspace cone, shared by ``vfh`` and ``gaussian``.
 
 A sector is *closed* when no pull-out through it is possible right now whatever the method
-removes: the walls close it (docs/design.md, "Walls"), or an object that may not be removed for
+removes: the walls close it (docs/design.md, "Walls"), the arm does not reach it
+(docs/design.md, "Reach"), or an object that may not be removed for
 this sub-target covers it (an ancestor, a wall-trapped object, an object put aside). Closed
 sectors carry a value larger than any sum of obstacle magnitudes, so the argmin never lands
 there and no obstacle is ever chosen because of a wall.
@@ -18,7 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tamp.task.geometry import Layout, obstacle_intervals, subtract_intervals, wall_window
+from tamp.task.geometry import (
+    Layout,
+    fixed_intervals,
+    obstacle_intervals,
+    subtract_intervals,
+    wall_window,
+)
 from tamp.task.plan import Histogram
 
 #: The paper's angular resolution alpha (deg).
@@ -43,6 +50,9 @@ class SectorView:
     closed : ndarray of bool, shape (S,)
     window : tuple[float, float]
         The cone intersected with the wall window (rad).
+    unreachable : tuple of (ndarray, ndarray)
+        The open intervals (rad; starts, ends) out of the arm's reach
+        (:func:`~tamp.task.geometry.fixed_intervals`).
     """
 
     sectors: np.ndarray
@@ -55,6 +65,7 @@ class SectorView:
     fixed: np.ndarray
     closed: np.ndarray
     window: tuple[float, float]
+    unreachable: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
 
     def sum_over(self, weights: np.ndarray) -> np.ndarray:
         """Per-sector sum of ``weights`` (shape (M,)) over the obstacles covering each sector."""
@@ -80,7 +91,9 @@ class SectorView:
 
     def free(self) -> np.ndarray:
         """The exact free intervals (rad) of the sub-target, from the intervals held here."""
-        return subtract_intervals(self.window, self.beta - self.gamma, self.beta + self.gamma)
+        starts, ends = self.unreachable
+        return subtract_intervals(self.window, np.concatenate([self.beta - self.gamma, starts]),
+                                  np.concatenate([self.beta + self.gamma, ends]))
 
     def blocking(self, theta: float) -> np.ndarray:
         """Mask over owners: the open interval contains theta (exact, not sampled)."""
@@ -106,11 +119,16 @@ def sector_view(layout: Layout, i: int, present: np.ndarray,
     last = np.minimum(np.floor((beta + gamma) / step + 1e-9).astype(int) + half, 2 * half)
     wall_lo, wall_hi = wall_window(layout, i)
     closed = (sectors < wall_lo) | (sectors > wall_hi)
+    unreachable = fixed_intervals(layout, i)
+    if unreachable[0].size:  # a sector inside an open interval the arm does not reach
+        closed |= ((sectors[:, None] > unreachable[0][None, :])
+                   & (sectors[:, None] < unreachable[1][None, :])).any(axis=1)
     excluded_mask = np.zeros(layout.n, dtype=bool)
     excluded_mask[list(excluded)] = True
     fixed = excluded_mask[owners]
     view = SectorView(sectors, owners, beta, gamma, distance, first, last, fixed, closed,
-                      (max(-layout.half_angle, wall_lo), min(layout.half_angle, wall_hi)))
+                      (max(-layout.half_angle, wall_lo), min(layout.half_angle, wall_hi)),
+                      unreachable)
     if fixed.any():
         closed |= view.sum_over(fixed.astype(float)) > 0.5
     return view

@@ -74,6 +74,7 @@ from tamp.scene import Scene
 from tamp.task.geometry import (
     MIN_FREE_WIDTH,
     Layout,
+    fixed_intervals,
     layout_for,
     obstacle_intervals,
     open_window,
@@ -185,7 +186,12 @@ def _segments(layout: Layout, i: int, all_present: np.ndarray) -> _Segments:
                              trapped=False, neighbours=neighbours)
         return _Segments(cuts=(), masks=(), wide_masks=(), trapped=True)
     owners, beta, gamma, _ = obstacle_intervals(layout, i, all_present)
-    starts, ends = beta - gamma, beta + gamma
+    # the directions out of the arm's reach: one more owner, n, that is never removed
+    fixed_starts, fixed_ends = fixed_intervals(layout, i)
+    fixed_bit = 1 << layout.n
+    owners = np.concatenate([owners, np.full(fixed_starts.size, layout.n, dtype=owners.dtype)])
+    starts = np.concatenate([beta - gamma, fixed_starts])
+    ends = np.concatenate([beta + gamma, fixed_ends])
     inside = (ends > lo) & (starts < hi)
     owners = owners[inside]
     starts, ends = np.clip(starts[inside], lo, hi), np.clip(ends[inside], lo, hi)
@@ -212,12 +218,14 @@ def _segments(layout: Layout, i: int, all_present: np.ndarray) -> _Segments:
         if k + 1 < len(masks) and is_wide[k + 1] and masks[k + 1] & m == masks[k + 1]:
             continue
         wide.append(m)
+    wide = [m for m in wide if not m & fixed_bit]  # out of reach whatever is removed
     # a slide-and-pull is one more way out, blocked by its own fixed set of objects
     wide.extend(slides)
     for j in owners.tolist():
         neighbours |= 1 << j
+    neighbours &= ~fixed_bit
     return _Segments(cuts=tuple(cuts.tolist()), masks=tuple(masks),
-                     wide_masks=tuple(_minimal(wide)), trapped=False, neighbours=neighbours,
+                     wide_masks=tuple(_minimal(wide)), trapped=not wide, neighbours=neighbours,
                      slivers=not all(is_wide))
 
 

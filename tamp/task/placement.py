@@ -180,6 +180,9 @@ def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
     all_thetas = np.concatenate(grid) if grid else np.zeros(0)
     all_phis = wrap(layout.phi0[i] + np.radians(all_thetas))
     keep = leaves_between_walls(scene, object_id, all_phis, DISC)  # the object's corridor
+    if hand.arm_reach is not None:  # the arm must reach the spot's pull-out, to put it there
+        spot = scene.object(object_id)
+        keep &= hand.arm_reach.reaches(spot.x, spot.y, all_phis)
     thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None

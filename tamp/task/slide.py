@@ -22,7 +22,11 @@ The test, for the task layer's hand model (:mod:`tamp.task.hand`; lengths in met
   interval at p1 meets that closed arc. At p1 the footprint is taken at full depth (no
   stop-short: the grasp's backoff was fixed at p0);
 - ``exit_phi`` lies in p1's own open window (cone and walls), kept :data:`EXIT_INSET` inside
-  it, at the end nearest phi: the shortest turn, whose arc every longer one contains.
+  it, at the end nearest phi: the shortest turn, whose arc every longer one contains;
+- with a reach model (``hand.arm_reach``), the arm reaches the pull-out along ``exit_phi``
+  from p1, and the grasp along phi at p0 where the model has a sample there (it measures
+  straight pull-outs, so a direction the walls close usually has none: the 3D checks decide
+  it).
 
 Candidates lie on a grid: directions :data:`DIRECTION_STEP_DEG` apart over the part of the
 cone that the walls close, and slide distances :data:`DISTANCES`. Each candidate is blocked by
@@ -220,6 +224,9 @@ def _build(layout: SlideLayout, objects: list[int]) -> list[SlideTable]:
     keep = inside & (hi - lo > 2.0 * EXIT_INSET)
     rel = wrap(phi - phi0_1)
     exits = phi0_1 + np.minimum(np.maximum(rel, lo + EXIT_INSET), hi - EXIT_INSET)
+    reach = layout.hand.arm_reach
+    if reach is not None:  # the grasp along phi (where measured) and the pull-out at p1
+        keep &= reach.reaches(x0, y0, phi) & reach.reaches(x1, y1, exits)
     owner, index, theta, s, phi, x1, y1, exits = (
         a[keep] for a in (owner, index, theta, s, phi, x1, y1, exits))
     if index.size == 0:
