@@ -30,7 +30,7 @@ runs and rejects those that end elsewhere (docs/design.md, "Pushes").
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -38,7 +38,9 @@ import numpy as np
 from tamp.scene import Scene, SceneObject
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, wrap
 
-__all__ = ["JACO_PUSHER", "Push", "PushOptions", "Pusher", "candidate_pushes", "predict"]
+__all__ = ["JACO_PUSHER", "Push", "PushOptions", "Pusher", "axis_between_walls",
+           "candidate_pushes", "carried", "cone_candidates", "predict", "strip_clear",
+           "strip_objects"]
 
 
 @dataclass(frozen=True)
@@ -165,6 +167,11 @@ class Push:
     def phi_deg(self) -> float:
         return math.degrees(self.phi) % 360.0
 
+    @property
+    def high(self) -> bool:
+        """The finger meets the object high up (the hand carried over), which tips most."""
+        return self.over
+
     def apply(self, scene: Scene) -> Scene:
         """The scene with the pushed objects where the prediction puts them."""
         at = {name: (x, y) for name, x, y in self.moved}
@@ -183,19 +190,24 @@ def _first_contact(p: np.ndarray, w: np.ndarray, q: np.ndarray, reach: float) ->
     return max(0.0, along - math.sqrt(reach * reach - side2))
 
 
-def _strip_clear(scene: Scene, start: np.ndarray, w: np.ndarray, end_along: float,
-                 half_width: float, skip: set[str]) -> bool:
-    """Whether the strip of ``half_width`` around the line through ``start`` along -w (to the
-    front), up to ``end_along`` along w, misses every object outside ``skip``."""
+def strip_objects(scene: Scene, start: np.ndarray, w: np.ndarray, end_along: float,
+                  half_width: float) -> list[SceneObject]:
+    """The objects that meet the strip of ``half_width`` around the line through ``start``
+    along -w (to the front), up to ``end_along`` along w."""
+    out = []
     for o in scene.objects:
-        if o.id in skip:
-            continue
         delta = np.array([o.x, o.y]) - start
         along = float(delta @ w)
         side = abs(float(delta[0] * w[1] - delta[1] * w[0]))
         if side < half_width + o.radius and along - o.radius < end_along:
-            return False
-    return True
+            out.append(o)
+    return out
+
+
+def strip_clear(scene: Scene, start: np.ndarray, w: np.ndarray, end_along: float,
+                half_width: float, skip: set[str]) -> bool:
+    """Whether that strip (:func:`strip_objects`) misses every object outside ``skip``."""
+    return all(o.id in skip for o in strip_objects(scene, start, w, end_along, half_width))
 
 
 def _inside(scene: Scene, x: float, y: float, radius: float, clearance: float) -> bool:
@@ -204,37 +216,39 @@ def _inside(scene: Scene, x: float, y: float, radius: float, clearance: float) -
     return keep <= x <= s.width - keep and keep <= y <= s.depth - keep
 
 
-def _hand_between_walls(scene: Scene, start: np.ndarray, w: np.ndarray, end_along: float,
-                        half_width: float) -> bool:
-    """The pusher's axis keeps ``half_width`` from the side walls where it crosses the front
-    and where it stops (the axis is straight, so those are its nearest points)."""
-    if w[1] <= 0.0:
-        return False  # it must push into the shelf
-    tip = start + w * end_along
-    front_x = start[0] - start[1] * w[0] / w[1]
+def axis_between_walls(scene: Scene, deepest: np.ndarray, u: np.ndarray,
+                       half_width: float) -> bool:
+    """The hand's axis, from its deepest point ``deepest`` out of the shelf along ``u``, keeps
+    ``half_width`` from the side walls where it crosses the front and at ``deepest`` (the axis
+    is straight, so those are its nearest points)."""
+    if u[1] >= 0.0:
+        return False  # the arm comes in from the front
+    front_x = deepest[0] - deepest[1] * u[0] / u[1]
     width = scene.shelf.width
-    return all(half_width <= x <= width - half_width for x in (front_x, float(tip[0])))
+    return all(half_width <= x <= width - half_width for x in (front_x, float(deepest[0])))
 
 
-def predict(scene: Scene, object_id: str, phi: float, distance: float,
-            options: PushOptions | None = None) -> Push | None:
-    """The planar prediction of pushing ``object_id`` along ``phi + pi`` by ``distance`` (m).
+def carried(scene: Scene, object_id: str, w: np.ndarray, distance: float,
+            options: PushOptions) -> dict[str, np.ndarray] | None:
+    """Where a straight move of ``object_id`` by ``distance`` (m) along the unit vector ``w``
+    leaves every object it moves: a push (``w`` = -u, into the shelf) and a pull (``w`` = +u,
+    out of it) share this planar prediction.
+
+    Objects met head-on (within :attr:`PushOptions.group_cone_deg`) join and move on by what
+    is left of the distance; the moved objects must end inside the walls, clear of the others,
+    and part from each touching neighbour (:attr:`PushOptions.part_deg`).
 
     Returns
     -------
-    Push or None
-        None when the prediction does not vouch for the push: the pusher's strip meets an
-        object not pushed or a side wall, a contact on the way is oblique, more than
-        :attr:`PushOptions.max_group` objects would move, or a pushed object would end
-        against a wall or another object.
+    dict of str to ndarray or None
+        Each moved object's predicted world x, y (m), the one moved first first; None when an
+        oblique contact, more than :attr:`PushOptions.max_group` objects, a wall, a rub along a
+        touching neighbour or an end against another object rules the move out.
     """
-    options = options or PushOptions()
-    w = -np.array([math.cos(phi), math.sin(phi)])
     objects = {o.id: o for o in scene.objects}
-    first = objects[object_id]
     cone = math.radians(options.group_cone_deg)
     moved: dict[str, np.ndarray] = {}
-    queue: list[tuple[SceneObject, float]] = [(first, distance)]
+    queue: list[tuple[SceneObject, float]] = [(objects[object_id], distance)]
     while queue:
         obj, travel = queue.pop(0)
         if obj.id in moved:
@@ -254,17 +268,6 @@ def predict(scene: Scene, object_id: str, phi: float, distance: float,
             if math.acos(np.clip(normal @ w / np.linalg.norm(normal), -1.0, 1.0)) > cone:
                 return None
             queue.append((other, travel - s))
-    start = np.array([first.x, first.y]) - w * first.radius
-    if not _hand_between_walls(scene, start, w, distance, options.pusher_half_width):
-        return None
-    if not _strip_clear(scene, start, w, distance, options.pusher_half_width, set(moved)):
-        return None
-    over = not _strip_clear(scene, start, w, distance - options.palm_setback,
-                            options.palm_half_width, set(moved))
-    low = {o.id for o in scene.objects if o.height <= options.palm_clearance_height}
-    if over and not _strip_clear(scene, start, w, distance, options.palm_half_width,
-                                 low | set(moved)):
-        return None
     part = math.sin(math.radians(options.part_deg))
     for name, (x, y) in moved.items():
         obj = objects[name]
@@ -281,8 +284,58 @@ def predict(scene: Scene, object_id: str, phi: float, distance: float,
             if math.hypot(other.x - x, other.y - y) - other.radius - obj.radius \
                     < options.clearance:
                 return None  # it would end against one
+    return moved
+
+
+def predict(scene: Scene, object_id: str, phi: float, distance: float,
+            options: PushOptions | None = None) -> Push | None:
+    """The planar prediction of pushing ``object_id`` along ``phi + pi`` by ``distance`` (m).
+
+    Returns
+    -------
+    Push or None
+        None when the prediction does not vouch for the push: the pusher's strip meets an
+        object not pushed or a side wall, a contact on the way is oblique, more than
+        :attr:`PushOptions.max_group` objects would move, or a pushed object would end
+        against a wall or another object.
+    """
+    options = options or PushOptions()
+    w = -np.array([math.cos(phi), math.sin(phi)])
+    first = scene.object(object_id)
+    moved = carried(scene, object_id, w, distance, options)
+    if moved is None:
+        return None
+    start = np.array([first.x, first.y]) - w * first.radius
+    if not axis_between_walls(scene, start + w * distance, -w, options.pusher_half_width):
+        return None
+    if not strip_clear(scene, start, w, distance, options.pusher_half_width, set(moved)):
+        return None
+    over = not strip_clear(scene, start, w, distance - options.palm_setback,
+                           options.palm_half_width, set(moved))
+    low = {o.id for o in scene.objects if o.height <= options.palm_clearance_height}
+    if over and not strip_clear(scene, start, w, distance, options.palm_half_width,
+                                low | set(moved)):
+        return None
     return Push(object_id, float(wrap(phi)), float(distance),
                 tuple((name, float(x), float(y)) for name, (x, y) in moved.items()), over)
+
+
+def cone_candidates(scene: Scene, predict_one: Callable[[str, float, float], Push | None],
+                    options: PushOptions, objects: Iterable[str] | None = None) -> list[Push]:
+    """Every move ``predict_one(object, phi, distance)`` vouches for over the directions of
+    the cone x each object (of ``objects``, default all) x :attr:`PushOptions.distances`, the
+    directions nearest the one to the base first (pushes and pulls search alike)."""
+    offsets = cone_offsets(options.half_angle_deg, options.direction_step_deg).tolist()
+    out = []
+    chosen = [scene.object(i) for i in (scene.ids if objects is None else objects)]
+    for offset in offsets:
+        for obj in chosen:
+            phi0 = bearing_to_base(obj.x, obj.y, scene.robot.base)
+            for distance in options.distances:
+                move = predict_one(obj.id, phi0 + offset, distance)
+                if move is not None:
+                    out.append(move)
+    return out
 
 
 def candidate_pushes(scene: Scene, options: PushOptions | None = None,
@@ -291,15 +344,6 @@ def candidate_pushes(scene: Scene, options: PushOptions | None = None,
     ``objects``, default all) x the distances, the directions nearest the one to the base
     first."""
     options = options or PushOptions()
-    offsets = cone_offsets(options.half_angle_deg, options.direction_step_deg).tolist()
-    out = []
-    chosen = [scene.object(i) for i in (scene.ids if objects is None else objects)]
-    for offset in offsets:
-        for obj in chosen:
-            phi0 = bearing_to_base(obj.x, obj.y, scene.robot.base)
-            for distance in options.distances:
-                push = predict(scene, obj.id, phi0 + offset, distance, options)
-                if push is not None:
-                    out.append(push)
-    return out
-
+    return cone_candidates(
+        scene, lambda name, phi, distance: predict(scene, name, phi, distance, options),
+        options, objects)

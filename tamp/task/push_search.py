@@ -1,16 +1,18 @@
-"""Which push to make: the one after which the footprint search finds the shortest order.
+"""Which move that does not grasp to make: the push or pull after which the footprint search
+finds the shortest order.
 
-Pure geometry on the observed :class:`~tamp.scene.Scene`. Every push the planar prediction
-vouches for (:func:`tamp.task.push.candidate_pushes`) is scored by the clearing search
+Pure geometry on the observed :class:`~tamp.scene.Scene`. Every push and every pull the
+planar prediction vouches for (:func:`tamp.task.push.candidate_pushes`,
+:func:`tamp.task.pull.candidate_pulls`) is scored by the clearing search
 (:func:`~tamp.task.clearing.hand_clearing`) on the scene it predicts: the fewest picks
-after which the object can be grasped. Pushes with no order are dropped; the rest are ranked low
-pushes first (the finger meets the object just above the floor; carried over the objects it
-meets it higher and tips most of them), then by that count, then by the shorter push, then by
-the direction nearest the one to the base. When
-no single push leaves an order, pushes are looked at two deep: the first pushes of the first
-pairs after which an order exists are offered (the episode observes and chooses again after
-the one it makes). The
-episode plans them in turn (:mod:`tamp.executor.push`) and runs the first whose rollout holds.
+after which the object can be grasped. Moves with no order are dropped; the rest are ranked by
+that count, then low pushes and pulls before high pushes (carried over the objects, the
+finger meets the object high up and tips most of them; a pull's prediction refuses a thumb
+that would), then by the shorter move, then by the direction nearest the one to the base.
+When no single move leaves an order, moves are looked at two deep: the first moves of the
+first pairs after which an order exists are offered (the episode observes and chooses again
+after the one it makes). The episode plans them in turn (:mod:`tamp.executor.push`,
+:mod:`tamp.executor.pull`) and runs the first whose rollout holds.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG
 from tamp.task.clearing import hand_clearing
+from tamp.task.pull import Pull, PullOptions, candidate_pulls
 from tamp.task.push import Push, PushOptions, candidate_pushes
 
 __all__ = ["PushKey", "RoundOrder", "is_refused", "push_key", "ranked_pushes", "round_order"]
@@ -38,19 +41,25 @@ class PushKey:
         The hand's direction, rounded (deg).
     distance_mm : int | None
         Only this distance, rounded (mm); ``None``: every distance.
+    kind : str
+        ``push`` or ``pull``.
     """
 
     object: str
     phi_deg: int
     distance_mm: int | None = None
+    kind: str = "push"
 
 
 def push_key(push: Push, *, distance: bool = False) -> PushKey:
-    """What a refusal of ``push`` rules out: the object and the direction, and with
-    ``distance`` only that distance (a rollout that tipped or misplaced may hold for a shorter
-    push, while a direction the arm cannot follow fails at every distance)."""
+    """What a refusal of ``push`` (a push or a :class:`~tamp.task.pull.Pull`) rules out: its
+    kind, the object and the direction, and with ``distance`` only that distance (a rollout
+    that tipped or misplaced may hold for a shorter move, while a direction the arm cannot
+    follow fails at every distance). A pull and a push along the same line are different
+    motions: refusing one leaves the other."""
     return PushKey(push.object, round(push.phi_deg),
-                   round(push.distance * 1000.0) if distance else None)
+                   round(push.distance * 1000.0) if distance else None,
+                   "pull" if isinstance(push, Pull) else "push")
 
 
 def is_refused(push: Push, refused: Collection[PushKey]) -> bool:
@@ -90,7 +99,8 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   half_angle_deg: float = SEARCH_CONE_DEG,
                   skip: Collection[PushKey] = (), max_states: int = 3000,
                   pair_budget: int = 600, objects: Collection[str] | None = None,
-                  limit: int | None = None, max_picks: int = 12
+                  limit: int | None = None, max_picks: int = 12, pulls: bool = True,
+                  pull_options: PullOptions | None = None
                   ) -> Iterator[tuple[Push, int]]:
     """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
 
@@ -122,26 +132,35 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         in candidate order (all by default).
     max_picks : int
         Longest order that counts (the clearing search stops there).
+    pulls : bool
+        Offer pulls (:mod:`tamp.task.pull`) beside the pushes.
+    pull_options : PullOptions, optional
 
     Yields
     ------
     (Push, int)
-        A push and the picks of the order after it (after both, for a pair's first); one
-        first push per object and direction.
+        A push or a :class:`~tamp.task.pull.Pull` and the picks of the order after it (after
+        both, for a pair's first); one first move per kind, object and direction.
     """
+    def moves(at: Scene, only: Collection[str] | None) -> list[Push]:
+        found = candidate_pushes(at, options, only)
+        return found + candidate_pulls(at, pull_options, only) if pulls else found
+
     def picks_after(pushed: Scene, states: int) -> int | None:
         order = hand_clearing(pushed, object_id, half_angle_deg=half_angle_deg, hand=hand,
                               max_states=states, max_picks=max_picks)
         return None if order is None else len(order)
 
-    firsts = sorted((p for p in candidate_pushes(scene, options, objects)
-                     if not is_refused(p, skip)), key=lambda p: p.over)
+    firsts = sorted((p for p in moves(scene, objects) if not is_refused(p, skip)),
+                    key=lambda p: p.high)
     firsts = firsts[:limit]
     scored = []
     for k, push in enumerate(firsts):
         n = picks_after(push.apply(scene), max_states)
         if n is not None:
-            scored.append(((push.over, n, push.distance, k), push, n))
+            # the fewest picks after the move first; a high push tips most, so it comes after
+            # a low one or a pull (whose prediction refuses the thumbs that would tip)
+            scored.append(((n, push.high, push.distance, k), push, n))
     scored.sort(key=lambda s: s[0])
     if scored:
         yield from ((push, n) for _, push, n in scored)
@@ -151,7 +170,7 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         if push_key(push) in offered:
             continue  # one per object and direction: they fail or hold alike
         pushed = push.apply(scene)
-        for second in candidate_pushes(pushed, options):
+        for second in moves(pushed, None):
             if budget <= 0:
                 return
             budget -= 1
