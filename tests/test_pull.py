@@ -5,13 +5,18 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
+from tamp.executor.actions import PullAction, Stage
+from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.hand import robot_hand
+from tamp.executor.pull import PullPlanner
 from tamp.executor.push import HAND_ABOVE, TIP_HEIGHT, pusher_fingers
 from tamp.robots.hand import pusher_sizes
 from tamp.robots.registry import get_robot
 from tamp.scene import RobotSpec, Scene, SceneObject, Shelf
+from tamp.sim.world import World
 from tamp.task.clearing import hand_clearing
 from tamp.task.pull import Pull, PullOptions, candidate_pulls, predict_pull
 from tamp.task.push import Push, PushOptions
@@ -158,3 +163,45 @@ def test_a_refused_pull_rules_out_that_pull_and_not_the_push_along_the_same_line
     assert key.kind == "pull" and is_refused(pull, {key})
     push = Push(pull.object, pull.phi, pull.distance, pull.moved)
     assert push_key(push).kind == "push" and not is_refused(push, {key})
+
+
+# ------------------------------------------------------------------ the plan and rollout
+def test_a_pull_is_planned_in_full_its_rollout_ends_near_the_prediction_the_world_put_back(
+        ) -> None:
+    scene = scene_of(SceneObject("t", 0.30, 0.35, 0.0375))
+    pull = predict_pull(scene, "t", math.radians(-70.0), 0.06)
+    assert pull is not None
+    world = World.build(scene)
+    try:
+        planner = PullPlanner(Arm(world, MotionSettings(), np.random.default_rng(0)))
+        planner.observe(scene)
+        before = world.object_pose("t")
+        plan = planner.plan(PullAction(pull))
+        assert not hasattr(plan, "stage"), plan
+        assert [s.label for s in plan.segments] == ["transit", "lower", "pull", "lift",
+                                                    "return"]
+        assert [s.contact for s in plan.segments] == [False, True, True, True, False]
+        assert plan.rollout.error_m < 0.02 and plan.rollout.tilt_deg < 10.0
+        (name, x, y), = plan.rollout.ends
+        assert name == "t" and y < 0.35 - 0.03, "it came out towards the opening"
+        assert world.object_pose("t") == before, "the planning world is put back"
+    finally:
+        world.close()
+
+
+def test_a_pull_whose_rollout_moves_a_neighbour_is_refused() -> None:
+    # the prediction is bypassed: it leaves out the object right in front, which t then drags
+    scene = scene_of(SceneObject("t", 0.30, 0.35, 0.0375),
+                     SceneObject("f", 0.30 + 0.08 * math.cos(math.radians(-70.0)),
+                                 0.35 + 0.08 * math.sin(math.radians(-70.0)), 0.03))
+    blind = Pull("t", math.radians(-70.0), 0.06, (("t", 0.30 + 0.06 * math.cos(
+        math.radians(-70.0)), 0.35 + 0.06 * math.sin(math.radians(-70.0))),), hand_height=0.175)
+    world = World.build(scene)
+    try:
+        planner = PullPlanner(Arm(world, MotionSettings(), np.random.default_rng(0)))
+        planner.observe(scene)
+        failure = planner.plan(PullAction(blind))
+    finally:
+        world.close()
+    assert getattr(failure, "stage", None) == Stage.ROLLOUT, failure
+    assert "moved another object" in failure.detail and "pull of t" in failure.detail

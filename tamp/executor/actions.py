@@ -24,6 +24,7 @@ from tamp.core.trajectory import GRIPPER_CLOSE_S, GRIPPER_OPEN_S
 from tamp.scene import Scene
 from tamp.task.placement import PutDownSite
 from tamp.task.plan import Decision
+from tamp.task.pull import Pull
 from tamp.task.push import Push
 from tamp.task.slide import Slide
 
@@ -38,12 +39,14 @@ __all__ = [
     "FailureKind",
     "PickAction",
     "PlanFailure",
+    "PullAction",
     "PushAction",
     "PushRollout",
     "Recovery",
     "RecoveryKind",
     "RolloutLimits",
     "Stage",
+    "contact_action",
     "planner_failure",
 ]
 
@@ -58,6 +61,8 @@ class ActionKind(StrEnum):
     """Grasp an object, pull it out, then deliver it home (target) or put it down."""
     PUSH = "push"
     """Push an object straight along the shelf floor (:mod:`tamp.executor.push`)."""
+    PULL = "pull"
+    """Drag an object from behind towards the opening (:mod:`tamp.executor.pull`)."""
 
 
 class Stage(StrEnum):
@@ -78,7 +83,7 @@ class Stage(StrEnum):
     PLACEMENT = "placement"
     """No put-down site took the object."""
     ROLLOUT = "rollout"
-    """A push's physics rollout moved, tipped or misplaced an object."""
+    """A push's or a pull's physics rollout moved, tipped or misplaced an object."""
 
 
 class FailureKind(StrEnum):
@@ -254,8 +259,35 @@ class PickAction:
         return math.degrees(self.phi) % 360.0
 
 
+class _ContactMove:
+    """What a push and a pull tell about themselves, read from their planar move (each
+    subclass's ``move``)."""
+
+    move: Push  # a property of each subclass, not a field
+
+    @property
+    def object(self) -> str:
+        return self.move.object
+
+    @property
+    def phi(self) -> float:
+        return self.move.phi
+
+    @property
+    def phi_deg(self) -> float:
+        return self.move.phi_deg
+
+    @property
+    def planned_deg(self) -> float:
+        return self.move.phi_deg
+
+    @property
+    def moved(self) -> tuple[tuple[str, float, float], ...]:
+        return self.move.moved
+
+
 @dataclass(frozen=True)
-class PushAction:
+class PushAction(_ContactMove):
     """Push ``push.object`` as :class:`~tamp.task.push.Push` predicts.
 
     Attributes
@@ -272,28 +304,42 @@ class PushAction:
     kind = ActionKind.PUSH
 
     @property
-    def object(self) -> str:
-        return self.push.object
+    def move(self) -> Push:
+        return self.push
+
+
+@dataclass(frozen=True)
+class PullAction(_ContactMove):
+    """Pull ``pull.object`` as :class:`~tamp.task.pull.Pull` predicts.
+
+    Attributes
+    ----------
+    pull : Pull
+        The object, the direction it moves along, the distance, the hand's height and the
+        predicted ends.
+    branches : int
+        IK branches of the pre-pull tried, at most (a pull that only saves time tries one).
+    """
+
+    pull: Pull
+    branches: int = PUSH_BRANCHES
+
+    kind = ActionKind.PULL
 
     @property
-    def phi(self) -> float:
-        return self.push.phi
+    def move(self) -> Pull:
+        return self.pull
 
-    @property
-    def phi_deg(self) -> float:
-        return self.push.phi_deg
 
-    @property
-    def planned_deg(self) -> float:
-        return self.push.phi_deg
-
-    @property
-    def moved(self) -> tuple[tuple[str, float, float], ...]:
-        return self.push.moved
+def contact_action(move: Push, branches: int = PUSH_BRANCHES) -> PushAction | PullAction:
+    """The action that makes ``move``: a :class:`PullAction` for a pull, else a push."""
+    if isinstance(move, Pull):
+        return PullAction(move, branches)
+    return PushAction(move, branches)
 
 
 #: Every kind of action.
-Action = PickAction | PushAction
+Action = PickAction | PushAction | PullAction
 
 
 @dataclass(frozen=True)

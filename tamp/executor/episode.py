@@ -52,6 +52,7 @@ from tamp.executor.arm import Arm
 from tamp.executor.options import EpisodeOptions
 from tamp.executor.pick import Faults, PickPlanner
 from tamp.executor.policy import History, RoundPolicy
+from tamp.executor.pull import PullPlanner
 from tamp.executor.push import PushPlanner
 from tamp.executor.push_policy import PushPolicy
 from tamp.executor.result import Disturbance, EpisodeResult, PushError, Step, disturbances
@@ -100,9 +101,11 @@ class _Episode:
         arm = Arm(planning, options.motion, np.random.default_rng(options.seed))
         self.planners: dict[ActionKind, ActionPlanner] = {
             ActionKind.PICK: PickPlanner(arm, Faults(*options.faults), hand),
-            ActionKind.PUSH: PushPlanner(arm)}
+            ActionKind.PUSH: PushPlanner(arm),
+            ActionKind.PULL: PullPlanner(arm)}
         self.pushes = PushPolicy(hand, options.pushes)
         self.push_errors: list[PushError] = []
+        self.pull_errors: list[PushError] = []
         self.events = EventQueue(scenario.events)
         self.reference = {i: world.object_pose(i) for i in world.object_ids}
         self.relocated: list[str] = []
@@ -215,23 +218,25 @@ class _Episode:
                        duration_s=duration_s, recoveries=tuple(policy.recoveries),
                        planned_object=planned_object, reason=policy.reason)
         _log.info("step %d: %s %s along %.1f deg (%.1f s)", len(self.steps) + 1, step.kind,
-                  ", ".join(step.pushed) or step.object, step.approach_deg, step.duration_s)
+                  ", ".join(step.pushed or step.pulled) or step.object, step.approach_deg,
+                  step.duration_s)
         self.steps.append(step)
         if self.on_step is not None:
             self.on_step(step)
 
     def _check_moved(self, found: ActionPlan) -> None:
-        """Objects a contact move pushed: an error where one ended farther from its
+        """Objects a contact move pushed or pulled: an error where one ended farther from its
         prediction, or tipped more, than its rollout was allowed; from here on each is judged
         from where it now stands."""
         assert found.rollout is not None
         limits = found.rollout.limits
+        errors = self.pull_errors if found.action.kind == ActionKind.PULL else self.push_errors
         for name, x, y in found.action.moved:
             before, now = self.reference[name], self.world.object_pose(name)
             error = math.dist(now.position[:2], (x, y))
             tilt = tilt_deg(before.orientation, now.orientation)
             if error > limits.error_m or tilt > limits.tilt_deg:
-                self.push_errors.append(PushError(name, round(error, 4), round(tilt, 2)))
+                errors.append(PushError(name, round(error, 4), round(tilt, 2)))
             self.reference[name] = now
 
     # ------------------------------------------------------------ reporting
@@ -291,6 +296,7 @@ def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = Non
             relocations=tuple(episode.relocated), steps=tuple(episode.steps),
             execution_time_s=episode.controller.time_s, planning_time_s=episode.planning_s,
             disturbed=episode.disturbed(), push_errors=tuple(episode.push_errors),
+            pull_errors=tuple(episode.pull_errors),
             events_applied=tuple(episode.events.applied),
             initial_plan=episode.initial_plan, budget=options.motion.motion.budget)
     finally:

@@ -36,6 +36,7 @@ from tamp.core.segment import Segment, SegmentKind
 from tamp.executor.actions import (
     ActionPlan,
     PlanFailure,
+    PullAction,
     PushAction,
     PushRollout,
     RolloutLimits,
@@ -51,8 +52,8 @@ from tamp.sim.control import Controller, ControlOptions
 from tamp.sim.ik import solve_ik
 from tamp.sim.interpreter import SegmentInterpreter
 
-__all__ = ["HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "PushPlanner", "pusher_fingers",
-           "world_from_pusher"]
+__all__ = ["CONTACT_GAP", "HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "ContactPlanner",
+           "PushPlanner", "pusher_fingers", "thumb_reach", "world_from_pusher"]
 
 #: Speed of the pushing line (m/s); the limit is 5 cm/s.
 PUSH_SPEED = 0.03
@@ -77,7 +78,7 @@ def pusher_fingers(robot: RobotConfig) -> tuple[float, ...]:
 
 
 @functools.lru_cache(maxsize=4)
-def _thumb(robot: RobotConfig, fingers: tuple[float, ...]) -> tuple[float, float]:
+def thumb_reach(robot: RobotConfig, fingers: tuple[float, ...]) -> tuple[float, float]:
     """How far the open thumb reaches from the grasp frame (m): down (along the closing
     direction, the hand rolled) and ahead (along the hand axis)."""
     sizes = pusher_sizes(robot, fingers)
@@ -94,8 +95,9 @@ def world_from_pusher(x: float, y: float, z: float, phi: float) -> np.ndarray:
     return out
 
 
-class PushPlanner:
-    """Plans :class:`~tamp.executor.actions.PushAction` values on the planning world.
+class ContactPlanner:
+    """What the push and the pull planners share: a transit to a pre-pose, straight contact
+    lines on one IK branch rolled out in physics, and the return home.
 
     Parameters
     ----------
@@ -104,6 +106,9 @@ class PushPlanner:
     limits : RolloutLimits, optional
         What a rollout may do.
     """
+
+    #: What the move is called in failures (``push``, ``pull``).
+    noun = "move"
 
     def __init__(self, arm: Arm, limits: RolloutLimits | None = None) -> None:
         self.arm = arm
@@ -115,88 +120,81 @@ class PushPlanner:
         self._scene = scene
 
     def close(self) -> None:
-        """Nothing to release: a push's checkers live for one plan."""
+        """Nothing to release: a contact move's checkers live for one plan."""
 
-    def plan(self, action: PushAction) -> ActionPlan | PlanFailure:
-        """The push's motions, rolled out in physics; or why there are none (up to
-        ``action.branches`` IK branches of the pre-push are tried)."""
-        assert self._scene is not None, "observe() a scene before planning"
-        scene, arm, push = self._scene, self.arm, action.push
+    def _plan_lines(self, action: PushAction | PullAction, poses: tuple[np.ndarray, ...],
+                    labels: tuple[str, str, str], fingers: tuple[float, ...]
+                    ) -> ActionPlan | PlanFailure:
+        """Transit to ``poses[0]``, the three straight contact lines through the rest (the
+        second at :data:`PUSH_SPEED`), rolled out in physics, then the return home; or why
+        there are none (up to ``action.branches`` IK branches of the first pose tried)."""
+        arm, noun = self.arm, self.noun
         world = arm.world
-        obj = scene.object(push.object)
-        fingers = pusher_fingers(world.robot)
+        name = action.object
         margin = arm.settings.margin
-        touching = tuple(("hand", name) for name in push.pushed)
+        touching = tuple(("hand", moved) for moved, _, _ in action.moved)
         free = make_collision_fn(world, margin=margin, fingers=fingers)
-        pushing = make_collision_fn(world, margin=margin, fingers=fingers, ignore=touching)
+        contact = make_collision_fn(world, margin=margin, fingers=fingers, ignore=touching)
         try:
-            down, ahead = _thumb(world.robot, fingers)
-            height = (max(o.height for o in scene.objects) + HAND_ABOVE if push.over
-                      else TIP_HEIGHT + down)
-            u = np.array([math.cos(push.phi), math.sin(push.phi)])
-            front = np.array([obj.x, obj.y]) + u * (obj.radius + CONTACT_GAP + ahead)
-            at = [world_from_pusher(*(front + u * along), height, push.phi)
-                  for along in (STANDOFF, 0.0, -push.distance)]
-            pre, contact, end = at
             q_start = world.arm_q()
             with world.preserved():
                 world.set_fingers(fingers)
-                found = self._lines(pre, contact, end, q_start, free, pushing,
-                                    action.branches)
+                found = self._lines(poses, q_start, free, contact, action.branches)
                 if found == Stage.IK:
-                    return PlanFailure(Stage.IK, obj.id, f"no verified IK for the push of "
-                                       f"{obj.id} at {push.phi_deg:.1f} deg")
+                    return PlanFailure(Stage.IK, name, f"no verified IK for the {noun} of "
+                                       f"{name} at {action.phi_deg:.1f} deg")
                 if found == Stage.CARTESIAN:
-                    return PlanFailure(Stage.CARTESIAN, obj.id, f"no straight push of {obj.id} "
-                                       f"along {(push.phi_deg + 180) % 360:.1f} deg")
-                ik, approach, moving, back = found
+                    along = action.phi_deg if noun == "pull" else (action.phi_deg + 180) % 360
+                    return PlanFailure(Stage.CARTESIAN, name, f"no straight {noun} of {name} "
+                                       f"along {along:.1f} deg")
+                ik, lines = found
                 transit = arm.joint_motion(q_start, ik.q, free, None).result
                 if not transit.success:
-                    return planner_failure(Stage.TRANSIT, obj.id, f"transit to push {obj.id}",
+                    return planner_failure(Stage.TRANSIT, name, f"transit to {noun} {name}",
                                            transit.reason)
-            contact_moves = (Segment(SegmentKind.MOVE, "approach", approach[0], contact=True),
-                             Segment(SegmentKind.MOVE, "push", moving[0], contact=True),
-                             Segment(SegmentKind.MOVE, "withdraw", back[0], contact=True))
+            contact_moves = tuple(Segment(SegmentKind.MOVE, label, line[0], contact=True)
+                                  for label, line in zip(labels, lines, strict=True))
             with world.preserved():
                 rollout = self._roll_out(action, ik.q, fingers, contact_moves)
                 refused = self._refusal(rollout)
                 if refused is not None:
-                    return PlanFailure(Stage.ROLLOUT, obj.id, f"the push of {obj.id} "
+                    return PlanFailure(Stage.ROLLOUT, name, f"the {noun} of {name} "
                                        f"{refused} in its physics rollout")
                 home = make_collision_fn(world, margin=margin, fingers=fingers)
                 try:
-                    back_home = arm.joint_motion(back[1], arm.home, home, None).result
+                    back_home = arm.joint_motion(lines[-1][1], arm.home, home, None).result
                 finally:
                     home.close()
                 if not back_home.success:
-                    return planner_failure(Stage.RETURN, obj.id, "return after the push",
+                    return planner_failure(Stage.RETURN, name, f"return after the {noun}",
                                            back_home.reason)
         finally:
             free.close()
-            pushing.close()
+            contact.close()
         segments = (Segment(SegmentKind.MOVE, "transit", arm.timed(transit.path),
                             fingers=fingers),
                     *contact_moves,
                     Segment(SegmentKind.MOVE, "return", arm.timed(back_home.path)))
         return ActionPlan(action, segments, transit.planner, rollout=rollout)
 
-    def _lines(self, pre: np.ndarray, contact: np.ndarray, end: np.ndarray, q_start: np.ndarray,
-               free, pushing, branches: int):
-        """The pre-push IK and the three straight lines on one arm branch, or the stage that
-        failed (``IK``: no IK from any seed; ``CARTESIAN``: a line failed on every branch).
+    def _lines(self, poses: tuple[np.ndarray, ...], q_start: np.ndarray, free, contact,
+               branches: int):
+        """The IK of ``poses[0]`` and the straight lines through the rest on one arm branch
+        (the second line at :data:`PUSH_SPEED`), or the stage that failed (``IK``: no IK from
+        any seed; ``CARTESIAN``: a line failed on every branch).
 
-        The rolled hand's oblique pushes often follow their lines on one IK branch only: the
-        pre-push is solved as every IK is (the arm's configuration, home, then random
+        The rolled hand's oblique moves often follow their lines on one IK branch only: the
+        first pose is solved as every IK is (the arm's configuration, home, then random
         restarts), and where that branch's lines fail, from up to ``branches`` - 1 random
         seeds more, each a branch of its own; the first whose lines all hold is kept."""
         arm = self.arm
         robot = arm.world.robot
 
         def solutions():
-            yield arm.ik(pre, q_start, free)
+            yield arm.ik(poses[0], q_start, free)
             for _ in range(branches - 1):  # drawn only when needed
                 seed = arm.rng.uniform(robot.lower_limits_array, robot.upper_limits_array)
-                yield solve_ik(arm.world, pre, seeds=(seed,), checker=free,
+                yield solve_ik(arm.world, poses[0], seeds=(seed,), checker=free,
                                options=arm.settings.ik)
 
         failed = Stage.IK
@@ -206,18 +204,21 @@ class PushPlanner:
                     return failed  # no IK from any seed: no branch to try
                 continue
             failed = Stage.CARTESIAN
-            approach = arm.line(pre, contact, ik.q, pushing, detour=False)
-            moving = None if approach is None else arm.line(
-                contact, end, approach[1], pushing, detour=False, speed=PUSH_SPEED)
-            back = None if moving is None else arm.line(end, pre, moving[1], pushing,
-                                                        detour=False)
-            if back is not None:
-                return ik, approach, moving, back
+            q, lines = ik.q, []
+            for j, (a, b) in enumerate(zip(poses[:-1], poses[1:], strict=True)):
+                line = arm.line(a, b, q, contact, detour=False,
+                                **({"speed": PUSH_SPEED} if j == 1 else {}))
+                if line is None:
+                    break
+                lines.append(line)
+                q = line[1]
+            else:
+                return ik, tuple(lines)
         return failed
 
-    def _roll_out(self, action: PushAction, q_pre: np.ndarray, fingers: tuple[float, ...],
-                  moves: tuple[Segment, ...]) -> PushRollout:
-        """Run the contact moves with physics from the pre-push; where everything ends."""
+    def _roll_out(self, action: PushAction | PullAction, q_pre: np.ndarray,
+                  fingers: tuple[float, ...], moves: tuple[Segment, ...]) -> PushRollout:
+        """Run the contact moves with physics from the pre-pose; where everything ends."""
         world = self.arm.world
         world.set_arm(q_pre)
         world.set_fingers(fingers)
@@ -226,7 +227,7 @@ class PushPlanner:
         interpreter = SegmentInterpreter(world, controller)
         for segment in moves:
             interpreter.run(segment)
-        predicted = {name: (x, y) for name, x, y in action.push.moved}
+        predicted = {name: (x, y) for name, x, y in action.moved}
         ends, error, tilt, others_m, others_deg = [], 0.0, 0.0, 0.0, 0.0
         for name, was in before.items():
             now = world.object_pose(name)
@@ -241,13 +242,44 @@ class PushPlanner:
         return PushRollout(tuple(ends), error, tilt, others_m, others_deg, self.limits)
 
     def _refusal(self, rollout: PushRollout) -> str | None:
-        limits = rollout.limits
+        limits, moved = rollout.limits, f"{self.noun}ed"
         if rollout.others_m > limits.others_m or rollout.others_deg > limits.others_deg:
             return (f"moved another object {rollout.others_m * 100:.1f} cm / "
                     f"{rollout.others_deg:.0f} deg")
         if rollout.tilt_deg > limits.tilt_deg:
-            return f"tipped the pushed object {rollout.tilt_deg:.0f} deg"
+            return f"tipped the {moved} object {rollout.tilt_deg:.0f} deg"
         if rollout.error_m > limits.error_m:
             return f"ended {rollout.error_m * 100:.1f} cm from its prediction"
         return None
 
+
+class PushPlanner(ContactPlanner):
+    """Plans :class:`~tamp.executor.actions.PushAction` values on the planning world.
+
+    Parameters
+    ----------
+    arm : Arm
+        Motion queries on the planning world.
+    limits : RolloutLimits, optional
+        What a rollout may do.
+    """
+
+    noun = "push"
+
+    def plan(self, action: PushAction) -> ActionPlan | PlanFailure:
+        """The push's motions, rolled out in physics; or why there are none (up to
+        ``action.branches`` IK branches of the pre-push are tried)."""
+        assert self._scene is not None, "observe() a scene before planning"
+        scene, push = self._scene, action.push
+        robot = self.arm.world.robot
+        obj = scene.object(push.object)
+        fingers = pusher_fingers(robot)
+        down, ahead = thumb_reach(robot, fingers)
+        height = (max(o.height for o in scene.objects) + HAND_ABOVE if push.over
+                  else TIP_HEIGHT + down)
+        u = np.array([math.cos(push.phi), math.sin(push.phi)])
+        front = np.array([obj.x, obj.y]) + u * (obj.radius + CONTACT_GAP + ahead)
+        pre, contact, end = (world_from_pusher(*(front + u * along), height, push.phi)
+                             for along in (STANDOFF, 0.0, -push.distance))
+        return self._plan_lines(action, (pre, contact, end, pre),
+                                ("approach", "push", "withdraw"), fingers)

@@ -32,10 +32,12 @@ from tamp.executor.actions import (
     PUSH_BRANCHES,
     ActionPlan,
     PlanFailure,
+    PullAction,
     PushAction,
     Recovery,
     RecoveryKind,
     Stage,
+    contact_action,
 )
 from tamp.scene import Scene
 from tamp.task.push import Push
@@ -77,6 +79,9 @@ class PushPolicyOptions:
         Time-saving pushes planned in vain (refused, or no faster) after which the episode
         stops looking for them: each costs a plan and a rollout, and the scene rarely changes
         its mind.
+    pulls : bool
+        Offer pulls (:mod:`tamp.task.pull`) beside the pushes, ranked with them; they share
+        the budget and the counts above (every "push" here is either).
     """
 
     max_pushes: int = 6
@@ -84,6 +89,7 @@ class PushPolicyOptions:
     tries: int = 4
     time_pushes: bool = True
     time_misses: int = 3
+    pulls: bool = True
 
     def __post_init__(self) -> None:
         if min(self.max_pushes, self.reserve, self.tries, self.time_misses) < 0:
@@ -91,9 +97,10 @@ class PushPolicyOptions:
 
 
 def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
-                  refused: Collection[PushKey], *, saving: bool
+                  refused: Collection[PushKey], *, saving: bool, pulls: bool = True
                   ) -> Iterator[tuple[Push, int]]:
-    """The pushes to plan this round, best first, each with the picks left after it.
+    """The pushes (and, with ``pulls``, the pulls) to plan this round, best first, each with
+    the picks left after it.
 
     ``saving``: the round has a planned pick and the question is whether a push saves robot
     time over it. Then only pushes of the order's objects are scored (pushing others rarely
@@ -102,11 +109,12 @@ def pushes_to_try(scene: Scene, hand: HandModel, order: RoundOrder,
     """
     if not saving:
         return ranked_pushes(scene, scene.target, hand, half_angle_deg=order.cone_deg,
-                             skip=refused)
+                             skip=refused, pulls=pulls)
     assert order.objects is not None, "a push saves time over an order that exists"
     return ranked_pushes(scene, scene.target, hand, half_angle_deg=order.cone_deg,
                          skip=refused, objects=order.objects, pair_budget=0,
-                         limit=TIME_PUSH_CANDIDATES, max_picks=len(order.objects) - 1)
+                         limit=TIME_PUSH_CANDIDATES, max_picks=len(order.objects) - 1,
+                         pulls=pulls)
 
 
 class PushPolicy:
@@ -204,22 +212,23 @@ class PushRound:
         self._ranked: Iterator[tuple[Push, int]] = iter(())
         self._current: tuple[Push, int] | None = None
 
-    def start(self) -> PushAction | None:
+    def start(self) -> PushAction | PullAction | None:
         policy = self.policy
         if policy.left <= 0:
             return None
         tries = policy.options.tries if self.instead is None else 1
         ranked = pushes_to_try(self._scene, policy.hand, policy.order, policy.refused,
-                               saving=self.instead is not None)
+                               saving=self.instead is not None,
+                               pulls=policy.options.pulls)
         self._ranked = itertools.islice(ranked, tries)
         return self._next()
 
-    def after(self, failure: PlanFailure) -> PushAction | None:
+    def after(self, failure: PlanFailure) -> PushAction | PullAction | None:
         push, _ = self._taken()
         self.policy.refused.add(push_key(push, distance=failure.stage == Stage.ROLLOUT))
         if self.instead is not None:
             self.policy.misses += 1
-        _log.debug("push refused: %s", failure.detail)
+        _log.debug("%s refused: %s", push_key(push).kind, failure.detail)
         self.recoveries.append(Recovery(RecoveryKind.PUSH, push.object, failure.detail))
         return self._next()
 
@@ -240,13 +249,13 @@ class PushRound:
         _log.debug("push of %s accepted: an order of %d picks after it", push.object, picks)
         return True
 
-    def _next(self) -> PushAction | None:
+    def _next(self) -> PushAction | PullAction | None:
         for push, picks in self._ranked:
             if is_refused(push, self.policy.refused):
                 continue  # refused this round at another distance
             self._current = (push, picks)
             # a push that only saves time tries the first IK branch alone: it is optional
-            return PushAction(push, branches=1 if self.instead is not None else PUSH_BRANCHES)
+            return contact_action(push, 1 if self.instead is not None else PUSH_BRANCHES)
         self._current = None
         return None
 

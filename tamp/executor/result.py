@@ -13,6 +13,7 @@ from tamp.executor.actions import (
     ActionKind,
     ActionPlan,
     EpisodeFailure,
+    PullAction,
     PushAction,
     Recovery,
     RecoveryKind,
@@ -28,12 +29,12 @@ class Step:
     Attributes
     ----------
     kind : ActionKind
-        ``pick`` or ``push``.
+        ``pick``, ``push`` or ``pull``.
     object : str
     is_target : bool
     approach_deg : float
         World pull-out direction actually used (deg); for a push, the direction the hand
-        leaves by (it pushes the opposite way).
+        leaves by (it pushes the opposite way); for a pull, the direction the objects move.
     planned_deg : float
         The direction the task layer asked for (deg).
     planner : str
@@ -56,9 +57,13 @@ class Step:
         A push's moved objects, the one the hand meets first (empty for a pick).
     push_distance : float | None
         How far the hand pushed (m).
+    pulled : tuple[str, ...]
+        A pull's moved objects, the one the thumb drags first (empty for a pick or a push).
+    pull_distance : float | None
+        How far the hand pulled (m).
     reason : str | None
-        Why a push was made (the round had to push, or it saves robot time); ``None`` for a
-        pick. Not a recovery.
+        Why a push or a pull was made (the round had to, or it saves robot time); ``None``
+        for a pick. Not a recovery.
     """
 
     kind: ActionKind
@@ -77,6 +82,8 @@ class Step:
     pushed: tuple[str, ...] = ()
     push_distance: float | None = None
     reason: str | None = None
+    pulled: tuple[str, ...] = ()
+    pull_distance: float | None = None
 
     @classmethod
     def of(cls, found: ActionPlan, *, target: str, plan_time_s: float, duration_s: float,
@@ -94,23 +101,27 @@ class Step:
         recoveries : tuple of Recovery
             What its policy did this round.
         planned_object : str | None
-            The task layer's first pick this round (for a pick; ``None`` for a push).
+            The task layer's first pick this round (for a pick; ``None`` for a push or a pull).
         reason : str | None
             Why its policy took the action (:attr:`ActionPolicy.reason
             <tamp.executor.actions.ActionPolicy.reason>`).
         """
         action, site = found.action, found.site
         push = action.push if isinstance(action, PushAction) else None
+        pull = action.pull if isinstance(action, PullAction) else None
+        contact = push is not None or pull is not None
         return cls(
             kind=action.kind, object=action.object, is_target=action.object == target,
             approach_deg=action.phi_deg, planned_deg=action.planned_deg,
             planner=found.planner, plan_time_s=plan_time_s, duration_s=duration_s,
             placed_at=None if site is None else site.xy,
             placed_in=None if site is None else site.place, recoveries=recoveries,
-            planned_object=None if push is not None else planned_object,
-            slide=None if push is not None else action.slide,
+            planned_object=None if contact else planned_object,
+            slide=None if contact else action.slide,
             pushed=() if push is None else push.pushed,
-            push_distance=None if push is None else push.distance, reason=reason)
+            push_distance=None if push is None else push.distance, reason=reason,
+            pulled=() if pull is None else pull.pulled,
+            pull_distance=None if pull is None else pull.distance)
 
     @property
     def substituted(self) -> bool:
@@ -146,7 +157,7 @@ def disturbances(reference: Mapping[str, Pose], after: Mapping[str, Pose], limit
 
 @dataclass(frozen=True)
 class PushError:
-    """A pushed object that ended more than 2 cm from its prediction, or tipped."""
+    """A pushed (or pulled) object that ended more than 2 cm from its prediction, or tipped."""
 
     object: str
     error_m: float
@@ -174,6 +185,7 @@ class EpisodeResult:
     planning_time_s: float
     disturbed: tuple[Disturbance, ...]
     push_errors: tuple[PushError, ...] = ()
+    pull_errors: tuple[PushError, ...] = ()
     events_applied: tuple[str, ...] = ()
     initial_plan: tuple[str, ...] = ()
     budget: str = "count"  # what stopped the OMPL searches: "count" (checks) or "wall" (s)
@@ -199,6 +211,11 @@ class EpisodeResult:
     def pushes(self) -> int:
         """Pushes made (not picks)."""
         return sum(s.kind == ActionKind.PUSH for s in self.steps)
+
+    @property
+    def pulls(self) -> int:
+        """Pulls made (neither picks nor relocations)."""
+        return sum(s.kind == ActionKind.PULL for s in self.steps)
 
     @property
     def picks_substituted(self) -> int:
@@ -232,6 +249,7 @@ class EpisodeResult:
             "picks_substituted": self.picks_substituted,
             "slides": self.slides,
             "pushes": self.pushes,
+            "pulls": self.pulls,
             "recoveries": self.recovery_counts,
             "relocations": list(self.relocations),
             "initial_plan": list(self.initial_plan),
@@ -241,6 +259,7 @@ class EpisodeResult:
             "planning_time_s": round(self.planning_time_s, 3),
             "disturbed": [asdict(d) for d in self.disturbed],
             "push_errors": [asdict(e) for e in self.push_errors],
+            "pull_errors": [asdict(e) for e in self.pull_errors],
             "events_applied": list(self.events_applied),
             "steps": [
                 {"kind": s.kind.value, "object": s.object, "target": s.is_target,
@@ -252,13 +271,18 @@ class EpisodeResult:
                  "placed_in": s.placed_in,
                  "slide": _slide_record(s.slide),
                  "pushed": list(s.pushed),
-                 "push_distance_m": None if s.push_distance is None
-                 else round(s.push_distance, 4),
+                 "push_distance_m": _metres(s.push_distance),
+                 "pulled": list(s.pulled),
+                 "pull_distance_m": _metres(s.pull_distance),
                  "reason": s.reason,
                  "recoveries": [r.to_json_dict() for r in s.recoveries]}
                 for s in self.steps
             ],
         }
+
+
+def _metres(value: float | None) -> float | None:
+    return None if value is None else round(value, 4)
 
 
 def _slide_record(slide: Slide | None) -> dict[str, float] | None:
