@@ -349,9 +349,10 @@ def show(scene_path: Path, method: str, output: Path, hand: str) -> None:
                   f"{result.target}" if result.feasible else f"infeasible ({result.reason})"))
     pushes = [] if model.is_disc else _first_push(scene, model)
     for push in pushes:
-        click.echo(f"no order of grasps: the executor would first push "
+        kind, along = _move_kind(push)
+        click.echo(f"no order of grasps: the executor would first {kind} "
                    f"{', '.join(push.pushed)} {push.distance * 1000:.0f} mm along "
-                   f"{(push.phi_deg + 180.0) % 360.0:.1f} deg")
+                   f"{along:.1f} deg")
     draw_plan(scene, result, output, title=f"{scene.name} ({method}, {hand} hand)", hand=model,
               pushes=pushes)
     click.echo(f"wrote {output}")
@@ -375,7 +376,16 @@ def _first_push(scene: Scene, model: Any) -> list[Any]:
     if not policy.must_push:
         return []
     first = policy.needed("no order of grasps").start()
-    return [] if first is None else [first.push]
+    return [] if first is None else [first.move]
+
+
+def _move_kind(move: Any) -> tuple[str, float]:
+    """``push`` or ``pull``, and the direction the objects move along (deg)."""
+    from tamp.task.pull import Pull
+
+    if isinstance(move, Pull):
+        return "pull", move.phi_deg
+    return "push", (move.phi_deg + 180.0) % 360.0
 
 
 def _episode_options(method: str, planner: str | None, seed: int, kinematic: bool,
@@ -394,10 +404,14 @@ def _episode_options(method: str, planner: str | None, seed: int, kinematic: boo
 def _step_lines(k: int, step: Any) -> str:
     """A step as printed the moment it is done: one line, then a push's reason, then one line
     per recovery."""
-    if step.kind == "push":
-        lines = [f"  step {k}: push {', '.join(step.pushed):<6} "
-                 f"{step.push_distance * 1000:.0f} mm along "
-                 f"{(step.approach_deg + 180.0) % 360.0:6.1f} deg  {step.duration_s:6.1f} s "
+    if step.kind in ("push", "pull"):
+        pull = step.kind == "pull"
+        moved = step.pulled if pull else step.pushed
+        distance = step.pull_distance if pull else step.push_distance
+        along = step.approach_deg if pull else (step.approach_deg + 180.0) % 360.0
+        lines = [f"  step {k}: {step.kind} {', '.join(moved):<6} "
+                 f"{distance * 1000:.0f} mm along "
+                 f"{along:6.1f} deg  {step.duration_s:6.1f} s "
                  f"robot, {step.plan_time_s:5.2f} s planning"]
         if step.reason:
             lines.append(f"      reason: {step.reason}")
@@ -443,6 +457,7 @@ def _episode_summary(result: Any) -> str:
         lines.append(f"  executed relocations {list(result.relocations)} differ from the "
                      f"first plan's {list(result.initial_plan)} (replanned after each move)")
     pushes = f", {result.pushes} pushes" if result.pushes else ""
+    pushes += f", {result.pulls} pulls" if result.pulls else ""
     lines.append(f"{result.scene}: {status}; {len(result.relocations)} relocations "
                  f"{list(result.relocations)}{pushes}, execution {result.execution_time_s:.1f} s "
                  f"(robot time), planning {result.planning_time_s:.1f} s (wall)")
@@ -451,10 +466,11 @@ def _episode_summary(result: Any) -> str:
     lines.append("  disturbed: " + (", ".join(f"{d.object} ({d.moved_m * 100:.1f} cm, "
                                               f"{d.tilted_deg:.0f} deg)"
                                               for d in result.disturbed) or "none"))
-    if result.push_errors:
-        lines.append("  push errors: " + ", ".join(
-            f"{e.object} ({e.error_m * 100:.1f} cm from its prediction, {e.tilted_deg:.0f} deg)"
-            for e in result.push_errors))
+    for kind, errors in (("push", result.push_errors), ("pull", result.pull_errors)):
+        if errors:
+            lines.append(f"  {kind} errors: " + ", ".join(
+                f"{e.object} ({e.error_m * 100:.1f} cm from its prediction, "
+                f"{e.tilted_deg:.0f} deg)" for e in errors))
     return "\n".join(lines)
 
 

@@ -298,10 +298,16 @@ def _run(job: Job) -> dict[str, Any]:
             "disturbed_detail": [f"{d.object}:{d.moved_m:.3f}m/{d.tilted_deg:.1f}deg"
                                  for d in episode.disturbed],
             "pushes": episode.pushes,
-            "push_errors": [f"{e.object}:{e.error_m:.3f}m/{e.tilted_deg:.1f}deg"
-                            for e in episode.push_errors],
+            "push_errors": move_errors(episode.push_errors),
+            "pulls": episode.pulls,
+            "pull_errors": move_errors(episode.pull_errors),
             **pick_fields(episode.picks, episode.picks_substituted, episode.recovery_counts,
                           episode.slides)}
+
+
+def move_errors(errors: Any) -> list[str]:
+    """A record's ``push_errors`` or ``pull_errors``: ``object:error m/tilt deg`` each."""
+    return [f"{e.object}:{e.error_m:.3f}m/{e.tilted_deg:.1f}deg" for e in errors]
 
 
 def pick_fields(picks: int, substituted: int, recoveries: dict[str, int], slides: int = 0

@@ -36,7 +36,8 @@ MODES = ("planar", "kinematic", "physics")
 
 _NUMBER = (int, float)
 #: Optional count fields: where present and not null, each is a non-negative integer.
-COUNTS = ("picks", "picks_substituted", "slides", "pushes", "recoveries", "disturbed")
+COUNTS = ("picks", "picks_substituted", "slides", "pushes", "pulls",
+          "recoveries", "disturbed")
 #: Time fields: where not null, each is finite and not negative (s).
 TIMES = ("execution_time_s", "planning_time_s")
 #: Field -> (types allowed, may be null).

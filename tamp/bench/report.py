@@ -86,9 +86,10 @@ def markdown(records: list[dict[str, Any]]) -> str:
         rule = "|---" * (len(ns) + 1) + "|"
         for metric, title, digits in (("relocations", "Relocated obstacles", 2),
                                       ("pushes", "Pushes (not counted as relocations)", 2),
-                                      ("time", "Execution time (s, robot time, pushes "
-                                               "included)", 1)):
-            if metric in ("time", "pushes") and mode == "planar":
+                                      ("pulls", "Pulls (not counted as relocations)", 2),
+                                      ("time", "Execution time (s, robot time, pushes and "
+                                               "pulls included)", 1)):
+            if metric in ("time", "pushes", "pulls") and mode == "planar":
                 continue
             lines += [f"## {title}, mode {mode}: mean (std)", "", head, rule]
             for m in methods:

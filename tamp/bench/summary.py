@@ -45,8 +45,9 @@ def summarize(records: list[dict[str, Any]]) -> dict[tuple[str, str, int], dict[
             "episodes": len(group),
             "success": len(ok) / len(group),
             "relocations": _stats([r["relocations"] for r in ok if r["relocations"] is not None]),
-            # records from before pushes existed made none
+            # records from before pushes (or pulls) existed made none
             "pushes": _stats([r.get("pushes", 0) for r in ok]) if ok else None,
+            "pulls": _stats([r.get("pulls", 0) for r in ok]) if ok else None,
             "time": _stats([r["execution_time_s"] for r in ok
                             if r["execution_time_s"] is not None]),
             "planning": statistics.median(planning) if planning else None,

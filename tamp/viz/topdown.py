@@ -42,6 +42,7 @@ from tamp.task.geometry import (
 )
 from tamp.task.hand import DISC
 from tamp.task.plan import Decision, Plan
+from tamp.task.pull import Pull
 from tamp.task.push import Push
 from tamp.task.slide import Slide
 from tamp.task.sweep import min_blockers
@@ -72,6 +73,8 @@ TARGET_COLOUR = "#2ca02c"
 OBSTACLE_COLOUR = "#d62728"
 WALL_COLOUR = "0.55"
 PUSH_COLOUR = "#9467bd"
+#: Pull arrows: drawn as the push arrows, in their own colour.
+PULL_COLOUR = "#17becf"
 CLOSED_COLOUR = "0.85"
 BAR_COLOUR = "#4c72b0"
 #: Closed sectors are drawn this much taller than the tallest open bar.
@@ -161,6 +164,10 @@ class ExecutedStep:
         A push's moved objects.
     push_distance : float | None
         How far the hand pushed (m).
+    pulled : tuple of str
+        A pull's moved objects.
+    pull_distance : float | None
+        How far the hand pulled (m).
     """
 
     kind: str
@@ -169,13 +176,18 @@ class ExecutedStep:
     slide: Slide | None = None
     pushed: tuple[str, ...] = ()
     push_distance: float | None = None
+    pulled: tuple[str, ...] = ()
+    pull_distance: float | None = None
 
     @classmethod
     def of(cls, step: Any) -> ExecutedStep:
         """The drawable part of an episode's step (any object with the fields above)."""
         return cls(kind=str(step.kind), object=str(step.object),
                    approach_deg=float(step.approach_deg), slide=step.slide,
-                   pushed=tuple(step.pushed), push_distance=step.push_distance)
+                   pushed=tuple(step.pushed), push_distance=step.push_distance,
+                   # steps recorded before pulls existed have no pull fields
+                   pulled=tuple(getattr(step, "pulled", ())),
+                   pull_distance=getattr(step, "pull_distance", None))
 
 
 @dataclass(frozen=True)
@@ -217,12 +229,14 @@ def episode_marks(scene: Scene, steps: Sequence[ExecutedStep]) -> tuple[EpisodeM
     for k, step in enumerate(steps, start=1):
         o = scene.object(step.object)
         start = (o.x, o.y)
-        if step.kind == "push":
-            phi = math.radians(step.approach_deg + 180.0)  # the hand pushes opposite its exit
-            length = step.push_distance or 0.0
+        if step.kind in ("push", "pull"):
+            pull = step.kind == "pull"
+            # the hand pushes opposite its exit; a pull moves the objects along it
+            phi = math.radians(step.approach_deg + (0.0 if pull else 180.0))
+            length = (step.pull_distance if pull else step.push_distance) or 0.0
             end = (o.x + length * math.cos(phi), o.y + length * math.sin(phi))
-            moved = ", ".join(step.pushed) or step.object
-            marks.append(EpisodeMark(k, "push", f"{k}: push {moved} "
+            moved = ", ".join(step.pulled if pull else step.pushed) or step.object
+            marks.append(EpisodeMark(k, str(step.kind), f"{k}: {step.kind} {moved} "
                                      f"{length * 1000:.0f} mm", start, (start, end)))
             continue
         phi = math.radians(step.approach_deg)
@@ -268,14 +282,16 @@ def draw_episode(scene: Scene, steps: Sequence[ExecutedStep], path: str | Path, 
     fig, (ax_plan, ax_hist) = _two_panels()
     layout = Layout.from_scene(scene, hand)
     _draw_topdown(ax_plan, scene, layout, None, None, ids=True)
-    colours = {"pick": OBSTACLE_COLOUR, "slide": OBSTACLE_COLOUR, "push": PUSH_COLOUR}
+    colours = {"pick": OBSTACLE_COLOUR, "slide": OBSTACLE_COLOUR, "push": PUSH_COLOUR,
+               "pull": PULL_COLOUR}
     for mark in episode_marks(scene, steps):
         colour = TARGET_COLOUR if mark.target else colours[mark.kind]
         xs, ys = zip(*mark.path, strict=True)
         ax_plan.plot(xs[:-1], ys[:-1], color=colour, linewidth=1.4, zorder=6)
         ax_plan.annotate("", xy=mark.path[-1], xytext=mark.path[-2], zorder=6,
                          arrowprops={"arrowstyle": "-|>", "color": colour,
-                                     "linewidth": 2.2 if mark.kind == "push" else 1.4})
+                                     "linewidth": 2.2 if mark.kind in ("push", "pull")
+                                     else 1.4})
         ax_plan.annotate(mark.label, mark.anchor, textcoords="offset points",
                          xytext=(6, 6 + 7 * (mark.number % 2)), fontsize=7, color=colour,
                          fontweight="bold", zorder=7)
@@ -283,6 +299,7 @@ def draw_episode(scene: Scene, steps: Sequence[ExecutedStep], path: str | Path, 
     handles = list(ax_plan.get_legend().legend_handles) if ax_plan.get_legend() else []
     handles += [Line2D([], [], color=OBSTACLE_COLOUR, linewidth=1.4, label="relocation"),
                 Line2D([], [], color=PUSH_COLOUR, linewidth=2.2, label="push"),
+                Line2D([], [], color=PULL_COLOUR, linewidth=2.2, label="pull"),
                 Line2D([], [], color=TARGET_COLOUR, linewidth=1.4, label="target out")]
     ax_plan.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
                    frameon=False)
@@ -383,14 +400,14 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
         ax.plot([o.x, turn[0], front[0]], [o.y, turn[1], front[1]], color=OBSTACLE_COLOUR,
                 linewidth=1.0, linestyle="-", alpha=0.8, zorder=2)
 
-    # pushes: every pushed object's move to its predicted end
+    # pushes and pulls: every moved object's move to its predicted end
     for push in pushes:
+        colour = _move_colour(push)
         for name, x, y in push.moved:
             o = scene.object(name)
             ax.annotate("", xy=(x, y), xytext=(o.x, o.y), zorder=6,
-                        arrowprops={"arrowstyle": "-|>", "color": PUSH_COLOUR,
-                                    "linewidth": 2.2})
-            ax.add_patch(Circle((x, y), o.radius, fill=False, edgecolor=PUSH_COLOUR,
+                        arrowprops={"arrowstyle": "-|>", "color": colour, "linewidth": 2.2})
+            ax.add_patch(Circle((x, y), o.radius, fill=False, edgecolor=colour,
                                 linestyle="--", linewidth=1.2, zorder=6))
 
     order = _relocation_order(plan)
@@ -435,11 +452,19 @@ def _draw_topdown(ax: Axes, scene: Scene, layout: Layout, plan: Plan | None,
     if direction is not None:
         handles.append(Line2D([], [], color=TARGET_COLOUR, linewidth=1.8,
                               linestyle="-" if direction.solid else "--", label=direction.label))
-    if pushes:
-        handles.append(Line2D([], [], color=PUSH_COLOUR, linewidth=2.2,
-                              label="push (predicted end dashed)"))
+    for kind in dict.fromkeys(_move_kind(push) for push in pushes):
+        handles.append(Line2D([], [], color=PULL_COLOUR if kind == "pull" else PUSH_COLOUR,
+                              linewidth=2.2, label=f"{kind} (predicted end dashed)"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
               frameon=False)
+
+
+def _move_kind(move: Push) -> str:
+    return "pull" if isinstance(move, Pull) else "push"
+
+
+def _move_colour(move: Push) -> str:
+    return PULL_COLOUR if isinstance(move, Pull) else PUSH_COLOUR
 
 
 def _box_corners(x: float, y: float, half_extents: tuple[float, float, float],
