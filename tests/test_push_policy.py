@@ -95,9 +95,9 @@ def test_an_accepted_push_spends_one_of_the_budget_and_is_not_offered_again() ->
     round_ = policy.needed("why")
     action = round_.start()
     assert action is not None and round_.accept(plan_of(action, 3.0))
-    assert policy.left == 1 and push_key(action.push) in policy.refused
+    assert policy.left == 1 and push_key(action.move) in policy.refused
     again = policy.needed("why").start()
-    assert again is None or push_key(again.push) != push_key(action.push)
+    assert again is None or push_key(again.move) != push_key(action.move)
 
 
 def test_a_direction_the_arm_cannot_follow_is_ruled_out_at_every_distance() -> None:
@@ -106,11 +106,11 @@ def test_a_direction_the_arm_cannot_follow_is_ruled_out_at_every_distance() -> N
     first = round_.start()
     assert first is not None
     nxt = round_.after(refusal(first, Stage.CARTESIAN))
-    assert push_key(first.push) in policy.refused
+    assert push_key(first.move) in policy.refused
     assert round_.recoveries[-1].detail == "refused at cartesian"
     assert round_.recoveries[-1].kind == RecoveryKind.PUSH
-    assert round_.recoveries[-1].object == first.push.object, "the push refused, not the target"
-    assert nxt is None or push_key(nxt.push) != push_key(first.push)
+    assert round_.recoveries[-1].object == first.move.object, "the push refused, not the target"
+    assert nxt is None or push_key(nxt.move) != push_key(first.move)
 
 
 def test_a_refused_rollout_rules_out_that_distance_only() -> None:
@@ -119,8 +119,8 @@ def test_a_refused_rollout_rules_out_that_distance_only() -> None:
     first = round_.start()
     assert first is not None
     round_.after(refusal(first, Stage.ROLLOUT))
-    assert push_key(first.push, distance=True) in policy.refused
-    assert push_key(first.push) not in policy.refused
+    assert push_key(first.move, distance=True) in policy.refused
+    assert push_key(first.move) not in policy.refused
 
 
 def test_a_round_that_must_push_plans_at_most_its_tries() -> None:
