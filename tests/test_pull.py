@@ -140,7 +140,7 @@ def back_row_scene() -> Scene:
                     SceneObject("n", 0.2285, 0.39, 0.034))
 
 
-def test_pulls_are_ranked_with_pushes_fewest_picks_first_then_low_then_short() -> None:
+def test_pulls_are_ranked_with_pushes_low_first_then_fewest_picks_then_short() -> None:
     scene = back_row_scene()
     assert hand_clearing(scene, "t", hand=STRAIGHT_ONLY) is None
     ranked = list(ranked_pushes(scene, "t", STRAIGHT_ONLY))
@@ -149,7 +149,7 @@ def test_pulls_are_ranked_with_pushes_fewest_picks_first_then_low_then_short() -
     for move, picks in ranked:
         order = hand_clearing(move.apply(scene), "t", hand=STRAIGHT_ONLY)
         assert order is not None and len(order) == picks
-    keys = [(n, m.high, m.distance) for m, n in ranked]
+    keys = [(m.high, n, m.distance) for m, n in ranked]
     assert keys == sorted(keys)
     without = list(ranked_pushes(scene, "t", STRAIGHT_ONLY, pulls=False))
     assert without and all(type(m).__name__ == "Push" for m, _ in without)

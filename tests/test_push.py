@@ -137,8 +137,7 @@ def test_a_pair_with_no_order_of_straight_grasps_has_pushes_that_leave_one() -> 
     for push, picks in ranked:
         order = hand_clearing(push.apply(scene), "t", hand=STRAIGHT_ONLY)
         assert order is not None and len(order) == picks
-    keys = [(n, p.high) for p, n in ranked]
-    assert keys == sorted(keys), "fewest picks first, then low moves before high pushes"
+    assert [p.over for p, _ in ranked] == sorted(p.over for p, _ in ranked), "low pushes first"
 
 
 # ------------------------------------------------------------------ the rollout

@@ -101,8 +101,9 @@ class Pull(Push):
 
     @property
     def high(self) -> bool:
-        # the prediction refuses pulls whose thumb meets the object high enough to tip it
-        return False
+        # the thumb meets the object's back high up (it leans back towards the palm, about
+        # 2 cm below a 12 cm object's top): it ranks with the pushes made from above
+        return True
 
     @property
     def pulled(self) -> tuple[str, ...]:

@@ -5,10 +5,10 @@ Pure geometry on the observed :class:`~tamp.scene.Scene`. Every push and every p
 planar prediction vouches for (:func:`tamp.task.push.candidate_pushes`,
 :func:`tamp.task.pull.candidate_pulls`) is scored by the clearing search
 (:func:`~tamp.task.clearing.hand_clearing`) on the scene it predicts: the fewest picks
-after which the object can be grasped. Moves with no order are dropped; the rest are ranked by
-that count, then low pushes and pulls before high pushes (carried over the objects, the
-finger meets the object high up and tips most of them; a pull's prediction refuses a thumb
-that would), then by the shorter move, then by the direction nearest the one to the base.
+after which the object can be grasped. Moves with no order are dropped; the rest are ranked
+low pushes first (the finger meets the object just above the floor; carried over the objects,
+as for a push from above or a pull, it meets it high up and tips most of them), then by that
+count, then by the shorter move, then by the direction nearest the one to the base.
 When no single move leaves an order, moves are looked at two deep: the first moves of the
 first pairs after which an order exists are offered (the episode observes and chooses again
 after the one it makes). The episode plans them in turn (:mod:`tamp.executor.push`,
@@ -158,9 +158,9 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     for k, push in enumerate(firsts):
         n = picks_after(push.apply(scene), max_states)
         if n is not None:
-            # the fewest picks after the move first; a high push tips most, so it comes after
-            # a low one or a pull (whose prediction refuses the thumbs that would tip)
-            scored.append(((n, push.high, push.distance, k), push, n))
+            # low pushes first: the finger meets the object just above the floor, where a
+            # push from above or a pull meets it high up and tips most; then fewest picks
+            scored.append(((push.high, n, push.distance, k), push, n))
     scored.sort(key=lambda s: s[0])
     if scored:
         yield from ((push, n) for _, push, n in scored)
