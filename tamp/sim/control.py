@@ -23,6 +23,8 @@ from tamp.sim.world import World
 
 #: A frame hook is called with the world and the simulated time (s) as the robot moves.
 FrameHook = Callable[[World, float], None]
+#: A set-point hook is called after every physics step with the arm's set point (rad).
+SetpointHook = Callable[[np.ndarray], None]
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,9 @@ class Controller:
         self.time_s = 0.0
         #: Largest joint tracking error seen with physics (rad): how far reality left the plan.
         self.max_tracking_error = 0.0
+        #: Called after each physics step with the set point (a tracking monitor,
+        #: :class:`tamp.sim.tracking.TrackingMonitor`); None: nobody listens.
+        self.on_setpoint: SetpointHook | None = None
         self._next_frame = 0.0
         p, cid, robot_id = world.p, world.client, world.robot_id
         self._efforts = [
@@ -105,6 +110,8 @@ class Controller:
         self.time_s += self.options.dt
         error = float(np.max(np.abs(w.arm_q() - arm_target)))
         self.max_tracking_error = max(self.max_tracking_error, error)
+        if self.on_setpoint is not None:
+            self.on_setpoint(arm_target)
         self._frame()
 
     # ----------------------------------------------------------------- motion
