@@ -1,12 +1,14 @@
 """Measure the tracking error of executed paths against planned ones, in physics.
 
-Each scene (``N:SEED``, generated with the paper's distribution as ``tamp gen`` does) is run as
-one physics episode (vfh, the episode seed 0 as ``tamp run``). A shadow world kept at the
-planned state (:class:`tamp.sim.tracking.TrackingMonitor`) is compared with the executed one
-60 times per simulated second. Per segment label the table shows the segments, the hand's
-deviation (largest of its link frames and fingertips, median and 95th percentile over samples,
-max), the held object's deviation, the smallest robot and held-object clearance to another
-object planned vs executed, and the largest clearance lost at one sample::
+Each scene (``N:SEED``, generated with the paper's distribution as ``tamp gen`` does) is run
+as one physics episode with the options of ``tamp run`` (vfh, seed 0, count budget). A shadow
+world kept at the planned state (:class:`tamp.sim.tracking.TrackingMonitor`) is compared with
+the executed one 60 times per simulated second. Per segment label the table shows: segments;
+the hand's deviation (the largest of its link frames and fingertips; median, 95th percentile
+and max over samples); the held object's deviation; the smallest robot and held-object
+clearance to another object, planned and executed; the largest clearance lost at one sample;
+the objects neither picked nor pushed that moved more than 2 mm during such a segment, and
+the most one moved::
 
     python scripts/tracking_error.py --scenes 20:2 20:11 20:18 10:1 10:2
     python scripts/tracking_error.py --scenes 20:18 --json /tmp/after.json
@@ -26,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 import tamp.executor.episode as episode_module
+from tamp.cli import _episode_options
 from tamp.executor.episode import run_episode
-from tamp.executor.options import EpisodeOptions
 from tamp.generator import GeneratorOptions, generate
 from tamp.sim.interpreter import SegmentInterpreter
 from tamp.sim.tracking import SegmentTrack, TrackingMonitor
@@ -96,7 +98,9 @@ def run_scene(n: int, seed: int) -> tuple[list[SegmentTrack], dict]:
     holder: dict = {}
     with monitored(holder):
         t0 = time.perf_counter()
-        result = run_episode(scene, EpisodeOptions(),
+        # the options of ``tamp run`` (a count budget: the same episode at any load)
+        options = _episode_options("vfh", None, 0, False, None, "count")
+        result = run_episode(scene, options,
                              world_ready=lambda w: holder.__setitem__("monitor",
                                                                       TrackingMonitor(w)))
         wall = time.perf_counter() - t0

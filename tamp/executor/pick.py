@@ -297,7 +297,10 @@ class PickPlanner:
         and the pull then keep the margin from everything (``holding``)."""
         arm = self.arm
         if slide is None:
-            line = arm.line(lifted, poses.retreat, q_lifted, checkers.pulling, held)
+            # ``pulling`` lets the held object be near its touching neighbours, which only a
+            # straight line away from them vouches for: a detour swings it through them
+            line = arm.line(lifted, poses.retreat, q_lifted, checkers.pulling, held,
+                            detour=not checkers.near)
             return None if line is None else ((Segment(SegmentKind.MOVE, "retreat", line[0]),),
                                               line[1])
         radius = self._scene.object(held.object_id).radius
@@ -349,7 +352,8 @@ class PickPlanner:
                                    blocking=blocking)
             lifted = poses.grasp.copy()
             lifted[2, 3] = poses.retreat[2, 3]
-            lift = arm.line(poses.grasp, lifted, approach[1], checkers.pulling_lift, held)
+            lift = arm.line(poses.grasp, lifted, approach[1], checkers.pulling_lift, held,
+                            detour=not checkers.near)
             retreat = None if lift is None else self._retreat(poses, lifted, lift[1], held,
                                                               checkers, slide)
             if lift is None or retreat is None:
