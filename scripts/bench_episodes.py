@@ -7,7 +7,8 @@ success rate, disturbed objects (total over the episodes), mean (std) relocation
 execution time (simulated robot time, successful episodes), the median planning wall time
 per episode, and who chose the moves: the picks made per episode (mean) and the share the
 executor substituted for the task layer's first pick, and the slide-and-pulls per episode
-(picks that slid past a side wall, ``tamp.task.slide``). Failure reasons are listed below the
+(picks that slid past a side wall, ``tamp.task.slide``), the pushes and pulls per episode
+and their errors. Failure reasons are listed below the
 table.
 
 Each episode runs in its own worker process (``tamp.bench.runner``, the engine of
@@ -53,8 +54,8 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
             "| N | method | episodes | success | disturbed | relocations mean (std) "
             "| execution time s mean (std) | median planning wall s | picks per episode "
             "| picks substituted | slide-and-pulls per episode | pushes per episode "
-            "| push errors |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| push errors | pulls per episode | pull errors |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["n"], r["method"]) for r in records})
     for n, method in keys:
         group = [r for r in records if r["n"] == n and r["method"] == method]
@@ -70,15 +71,17 @@ def table(records: list[dict[str, Any]], mode: str) -> list[str]:
         per_episode = f"{picks / len(counted):.2f}" if counted else "-"
         slides = (f"{sum(r.get('slides', 0) for r in counted) / len(counted):.2f}"
                   if counted else "-")
-        pushes = (f"{sum(r.get('pushes', 0) for r in counted) / len(counted):.2f}"
-                  if counted else "-")
-        errors = sum(len(r.get("push_errors", [])) for r in group)
+        pushes, pulls = (f"{sum(r.get(k, 0) for r in counted) / len(counted):.2f}"
+                         if counted else "-" for k in ("pushes", "pulls"))
+        errors, pull_errors = (sum(len(r.get(k, [])) for r in group)
+                               for k in ("push_errors", "pull_errors"))
         rows.append(
             f"| {n} | {method} | {len(group)} | {100.0 * len(ok) / len(group):.0f} % "
             f"| {sum(r['disturbed'] or 0 for r in group)} "
             f"| {_mean_std([r['relocations'] for r in ok])} "
             f"| {_mean_std([r['execution_time_s'] for r in ok])} "
-            f"| {median} | {per_episode} | {substituted} | {slides} | {pushes} | {errors} |")
+            f"| {median} | {per_episode} | {substituted} | {slides} | {pushes} | {errors} "
+            f"| {pulls} | {pull_errors} |")
     failures = [r for r in records if not r["success"]]
     if failures:
         rows += ["", "Failures:"]

@@ -13,17 +13,19 @@ grasp may stop up to 3 cm short of the object's axis to clear a neighbour behind
 succeed with side grasps whatever the task layer chooses (the footprint is what the executor
 searches with; its 3D checks decide, and rarely find more).
 
-The bound is printed for three hands side by side: the fixed 0.5 rad preshape
+The bound is printed for four hands side by side: the fixed 0.5 rad preshape
 (``--half-width`` and ``--max-backoff`` change it), the fingers fitted to each object
-(``tamp.robots.hand``) with straight pull-outs only, and the fitted fingers with the
+(``tamp.robots.hand``) with straight pull-outs only, the fitted fingers with the
 slide-and-pull as well (``tamp.task.slide``: where a side wall closes a straight pull, slide,
-turn and pull out; what the executor uses).
+turn and pull out), and those knowing the arm's reach (``tamp.core.reach``, the shipped
+model: what the executor uses).
 
-Beside them, the bound with pushes as well (``tamp.task.push``, the planar prediction; what
-the executor does where no order of grasps exists): an instance counts when the fitted hand
-with the slide finds an order, or after the one or two pushes
-(``tamp.task.push_search.ranked_pushes``) that leave one. The prediction is only a
-proposal; the executor rolls every push out in physics, so this is an upper bound too.
+Beside them, the bound with the moves that do not grasp as well (the planar predictions of
+``tamp.task.push`` and ``tamp.task.pull``; what the executor does where no order of grasps
+exists): an instance counts when the hand finds an order, or after the one or two pushes, or
+pushes and pulls (``tamp.task.push_search.ranked_pushes``) that leave one; the last column
+with the arm's reach. The prediction is only a proposal; the executor rolls every move out in
+physics, so this is an upper bound too.
 
 Run: ``python scripts/hand_feasibility.py`` (N = 4, 6, 8, 10, 20; seeds 0-29; a few seconds).
 """
@@ -33,7 +35,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from tamp.executor.hand import robot_hand
+from tamp.executor.hand import robot_hand, with_reach
 from tamp.generator import GeneratorOptions, generate
 from tamp.task.clearing import hand_clearing
 from tamp.task.hand import PRESHAPED
@@ -55,22 +57,29 @@ def main() -> None:
     parser.add_argument("--min-gap", type=float, default=0.0)
     args = parser.parse_args()
     fitted = replace(robot_hand("jaco6"), stop_short=args.max_backoff)
+    # every generated scene has the benches' shelf, base and mount: one reach model
+    reached = with_reach(fitted, generate(GeneratorOptions(n=4), 0))
     hands = {"preshaped": replace(PRESHAPED, half_width=(args.half_width,),
                                   stop_short=args.max_backoff),
              "fitted": replace(fitted, slide=False),
-             "fitted + slide": fitted}
+             "fitted + slide": fitted,
+             "fitted + slide + reach": reached}
+    # the moves that do not grasp, before the order of grasps: (hand, pulls too)
+    moves = {"pushes": (fitted, False), "pushes + pulls": (fitted, True),
+             "reach + pushes + pulls": (reached, True)}
     print(f"cone +-{args.half_angle} deg, walls {'off' if args.no_walls else 'on'}, preshaped "
           f"half-width {args.half_width:.3f} m, stop-short up to {args.max_backoff:.3f} m, "
           f"min gap {args.min_gap:.3f} m, seeds 0-{args.seeds - 1}\n")
     print("| N | instances | " + " | ".join(f"solvable, {k} hand | fewest relocations, {k}"
                                             for k in hands)
-          + " | solvable, fitted + slide + pushes | pushes needed (1 / 2) |")
-    print("|---|---|" + "---|---|" * len(hands) + "---|---|")
+          + " | " + " | ".join(f"solvable, {k} | moves needed (1 / 2), {k}" for k in moves)
+          + " |")
+    print("|---|---|" + "---|---|" * (len(hands) + len(moves)))
     for n in args.n:
         scenes = [generate(GeneratorOptions(n=n, min_gap=args.min_gap), seed)
                   for seed in range(args.seeds)]
-        cells = []
-        for hand in hands.values():
+        cells, bare = [], {}
+        for name, hand in hands.items():
             found = []
             for scene in scenes:
                 picks = hand_clearing(scene, scene.target, half_angle_deg=args.half_angle,
@@ -80,18 +89,22 @@ def main() -> None:
             ok = [k for k in found if k is not None]
             mean = f"{sum(ok) / len(ok):.2f}" if ok else "-"
             cells += [f"{len(ok)} ({100.0 * len(ok) / len(found):.0f} %)", mean]
-        pushes = [_pushes_needed(scene, fitted, args.half_angle) if k is None else 0
-                  for scene, k in zip(scenes, found, strict=True)]
-        solved = sum(p is not None for p in pushes)
-        cells += [f"{solved} ({100.0 * solved / len(scenes):.0f} %)",
-                  f"{pushes.count(1)} / {pushes.count(2)}"]
+            bare[name] = found
+        for hand, pulls in moves.values():
+            grasps_alone = bare["fitted + slide + reach" if hand is reached else "fitted + slide"]
+            needed = [_moves_needed(scene, hand, args.half_angle, pulls) if k is None else 0
+                      for scene, k in zip(scenes, grasps_alone, strict=True)]
+            solved = sum(p is not None for p in needed)
+            cells += [f"{solved} ({100.0 * solved / len(scenes):.0f} %)",
+                      f"{needed.count(1)} / {needed.count(2)}"]
         print(f"| {n} | {len(scenes)} | " + " | ".join(cells) + " |")
 
 
-def _pushes_needed(scene, hand, half_angle: int) -> int | None:
-    """1 or 2 when that many pushes leave the target an order of grasps, else None."""
-    first, _ = next(ranked_pushes(scene, scene.target, hand, half_angle_deg=half_angle),
-                    (None, 0))
+def _moves_needed(scene, hand, half_angle: int, pulls: bool) -> int | None:
+    """1 or 2 when that many pushes (and pulls, with ``pulls``) leave the target an order of
+    grasps, else None."""
+    first, _ = next(ranked_pushes(scene, scene.target, hand, half_angle_deg=half_angle,
+                                  pulls=pulls), (None, 0))
     if first is None:
         return None
     return 1 if hand_clearing(first.apply(scene), scene.target, half_angle_deg=half_angle,

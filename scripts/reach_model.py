@@ -73,7 +73,7 @@ def _check(scene: Scene, count: int, seed: int) -> int:
             _, found = closable_grasp(arm, lone, lone.object("t"), phi, arm.home, checkers,
                                       hand)
             checkers.close()
-            rows.append((bool(model.reaches(x, y, phi)), found is not None))
+            rows.append((bool(model.reaches(x, y, phi, r)), found is not None))
     said = [ik for reach, ik in rows if reach]
     denied = [ik for reach, ik in rows if not reach]
     false_reach = said.count(False)

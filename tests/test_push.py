@@ -321,5 +321,12 @@ def test_a_first_round_with_no_plan_pushes_with_the_round_s_own_order() -> None:
     assert hand_clearing(scene, scene.target, hand=HAND) is None
     result = run_episode(scene, EpisodeOptions(physics=False, seed=21, max_picks=1,
                                                pushes=PushPolicyOptions(max_pushes=1)))
-    assert result.steps and result.steps[0].kind == "push"
+    assert result.steps and result.steps[0].kind in ("push", "pull")
     assert result.steps[0].reason == "the task layer finds no plan"
+    # a pull is recorded as a push is, under its own names, and is no relocation
+    record = result.to_json_dict()
+    first = record["steps"][0]
+    moved = "pulled" if first["kind"] == "pull" else "pushed"
+    assert first[moved] and first[f"{first['kind']}_distance_m"] > 0.0
+    assert isinstance(record["pulls"], int) and record["pulls"] + record["pushes"] == 1
+    assert record["pull_errors"] == [] and record["relocations"] == []

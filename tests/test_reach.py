@@ -224,3 +224,14 @@ def test_a_model_measured_once_is_read_from_the_cache(monkeypatch, tmp_path) -> 
     again = reach_for(other, HAND, measure=True)
     assert first == again and len(calls) == 1
     assert list(tmp_path.glob("reach-*.json"))
+
+
+def test_a_smaller_object_reads_the_measured_cylinder_as_far_from_the_walls() -> None:
+    # misses along the back wall: the measured cylinder (r 3.75 cm) touching it
+    back = replace(model_where(lambda x, y, deg: y == YS[-1]), radius=0.0375)
+    touching = 0.5 - 0.03  # a 3 cm object touching the back wall
+    assert not back.reaches(0.3, touching, math.radians(270.0), 0.03)
+    # the same centre without a radius reads the measured cylinder's place, a row nearer
+    assert not back.reaches(0.3, YS[-1], math.radians(270.0))
+    # 3 cm off the wall it reads the rows before the last (a whole grid step away)
+    assert back.reaches(0.3, touching - 0.03, math.radians(270.0), 0.03)

@@ -15,6 +15,9 @@ outside the arm's cone, or a direction whose straight pull-out the side walls cl
 The reading is conservative, so that the plan never asks for a direction the arm cannot
 reach (docs/design.md, "Reach"):
 
+- an object of radius r stands where the measured cylinder (radius R) would stand as far
+  from the walls: its centre's floor, [r, W - r] x [r, D - r], maps linearly onto the grid's
+  [R, W - R] x [R, D - R] (the walls decide most misses);
 - a position reads the grid cells that bracket it in x and in y (four; one where it lies on
   a grid line in both; positions beyond the grid read its edge);
 - a direction phi strictly between two grid directions reads both, one on a grid direction
@@ -133,18 +136,42 @@ class ReachModel:
         r0, r1 = near(self.ys, yv)
         return np.stack([r0, r0, r1, r1], -1), np.stack([c0, c1, c0, c1], -1)
 
-    def missed_at(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.bool_]:
-        """Per position, which grid directions are missed in a cell it reads, shape
-        (..., directions)."""
-        rows, cols = self._cells(x, y)
+    def _measured_place(self, x: np.ndarray, y: np.ndarray, radius: ArrayLike | None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Where the measured cylinder stands as far from the walls as an object of ``radius``
+        at (x, y) does: the floor an object's centre may take, [r, W - r] in x and [r, D - r]
+        in y, mapped linearly onto the grid's [R, W - R] and [R, D - R] (R the measured
+        radius). The walls decide most misses (the fingertips against the back wall, the
+        fingers against a side wall), and a smaller object's centre stands nearer them."""
+        if radius is None or self.radius <= 0.0:
+            return x, y
+        r = np.asarray(radius, dtype=float)
+        out = []
+        for grid, v in ((self.xs, x), (self.ys, y)):
+            lo, hi = grid[0], grid[-1]
+            # the shelf's inner size along this axis is hi + R; an object of r spans
+            # [r, hi + R - r]
+            span = np.maximum(hi + self.radius - 2.0 * r, 1e-9)
+            out.append(lo + (v - r) * (hi - lo) / span)
+        return out[0], out[1]
+
+    def missed_at(self, x: ArrayLike, y: ArrayLike, radius: ArrayLike | None = None
+                  ) -> NDArray[np.bool_]:
+        """Per position of an object of ``radius`` (m; default the measured one), which grid
+        directions are missed in a cell it reads, shape (..., directions)."""
+        xv, yv = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        rows, cols = self._cells(*self._measured_place(xv, yv, radius))
         return (self._table[rows, cols] == MISSED).any(axis=-2)
 
-    def reaches(self, x: ArrayLike, y: ArrayLike, phi: ArrayLike) -> NDArray[np.bool_]:
+    def reaches(self, x: ArrayLike, y: ArrayLike, phi: ArrayLike,
+                radius: ArrayLike | None = None) -> NDArray[np.bool_]:
         """Whether the arm reaches the pull-out along world direction(s) ``phi`` (rad) of an
-        object at (x, y) (m); the three broadcast together."""
+        object of ``radius`` (m; default the measured one) at (x, y) (m); all broadcast
+        together."""
         xv, yv, pv = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float),
                                          np.asarray(phi, dtype=float))
-        missed = self.missed_at(xv, yv)
+        missed = self.missed_at(xv, yv, None if radius is None
+                                else np.broadcast_to(np.asarray(radius, dtype=float), xv.shape))
         deg = (np.degrees(pv) - FIRST_DEG) % 360.0
         f = deg / self.step_deg
         lo = np.floor(f + 1e-9).astype(int)
@@ -156,11 +183,12 @@ class ReachModel:
                | np.take_along_axis(missed, hi[..., None], -1)[..., 0])
         return ~(hit & inside)
 
-    def missed_directions(self, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
-        """The open intervals (world, rad) of directions out of reach from (x, y): starts and
-        ends, one interval per missed grid direction, exactly the directions that
-        :meth:`reaches` says no to."""
-        missed = self.missed_at(x, y)
+    def missed_directions(self, x: float, y: float, radius: float | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """The open intervals (world, rad) of directions out of reach for an object of
+        ``radius`` at (x, y): starts and ends, one interval per missed grid direction, exactly
+        the directions that :meth:`reaches` says no to."""
+        missed = self.missed_at(x, y, radius)
         centres = self.grid_phis[missed]
         step = math.radians(self.step_deg)
         return centres - step, centres + step

@@ -45,8 +45,8 @@ from tamp.sim.world import DEFAULT_MOUNT, RobotMount, World
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, wrap
 from tamp.task.geometry import Layout, free_intervals, in_intervals
 
-__all__ = ["GRID", "MEASURE_ENV", "MEASURE_LIMIT", "RADIUS", "ReachCase", "measure_reach", "reach_cases", "reach_for",
-           "reach_key", "shipped_path"]
+__all__ = ["GRID", "MEASURE_ENV", "MEASURE_LIMIT", "RADIUS", "ReachCase", "measure_reach",
+           "reach_cases", "reach_for", "reach_key", "shipped_path"]
 
 _log = logging.getLogger(__name__)
 

@@ -97,7 +97,7 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
             keep &= leaves_between_walls(scene, obj.id, around, DISC)  # the object's corridor
         keep &= _outside_bands(around, avoid)
         if hand.arm_reach is not None:
-            keep &= hand.arm_reach.reaches(obj.x, obj.y, around)
+            keep &= hand.arm_reach.reaches(obj.x, obj.y, around, obj.radius)
         candidates = around[keep]
         row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
         if candidates.size:

@@ -71,7 +71,7 @@ def directions(scene: Scene, layout: Layout, decision: Decision, hand: HandModel
     open_ = leaves_between_walls(scene, decision.object, grid_phis, DISC)  # the object's corridor
     if hand.arm_reach is not None:
         obj = scene.object(decision.object)
-        open_ &= hand.arm_reach.reaches(obj.x, obj.y, grid_phis)
+        open_ &= hand.arm_reach.reaches(obj.x, obj.y, grid_phis, obj.radius)
     keys, phis = [], []
     for theta, phi, is_open in zip(grid_thetas, grid_phis.tolist(), open_.tolist(), strict=True):
         if is_open:
@@ -117,7 +117,7 @@ def _reached(scene: Scene, object_id: str, hand: HandModel, phi: float) -> bool:
     if hand.arm_reach is None:
         return True
     obj = scene.object(object_id)
-    return bool(hand.arm_reach.reaches(obj.x, obj.y, phi))
+    return bool(hand.arm_reach.reaches(obj.x, obj.y, phi, obj.radius))
 
 
 def _free_slides(scene: Scene, layout: Layout, i: int, hand: HandModel

@@ -241,7 +241,7 @@ class Layout:
                    shelf_width=scene.shelf.width, target=scene.ids.index(scene.target),
                    phi0=phi0, distance=pairs[0], beta=pairs[1], gamma=pairs[2], window=window,
                    hand=hand, corridor=corridor,
-                   unreachable=_unreachable(hand, world_xy, phi0))
+                   unreachable=_unreachable(hand, world_xy, radius, phi0))
 
     @property
     def n(self) -> int:
@@ -282,14 +282,14 @@ class Layout:
         return other
 
 
-def _unreachable(hand: HandModel, world_xy: np.ndarray, phi0: np.ndarray
+def _unreachable(hand: HandModel, world_xy: np.ndarray, radius: np.ndarray, phi0: np.ndarray
                  ) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
     """Per object, the directions out of the arm's reach (approach frame, rad), as open
     intervals; none without a reach model."""
     reach = hand.arm_reach
     if reach is None:
         return ()
-    missed = reach.missed_at(world_xy[:, 0], world_xy[:, 1])
+    missed = reach.missed_at(world_xy[:, 0], world_xy[:, 1], radius)
     centres = reach.grid_phis
     step = math.radians(reach.step_deg)
     out = []

@@ -182,7 +182,7 @@ def _put_down_direction(scene: Scene, object_id: str, hand: HandModel
     keep = leaves_between_walls(scene, object_id, all_phis, DISC)  # the object's corridor
     if hand.arm_reach is not None:  # the arm must reach the spot's pull-out, to put it there
         spot = scene.object(object_id)
-        keep &= hand.arm_reach.reaches(spot.x, spot.y, all_phis)
+        keep &= hand.arm_reach.reaches(spot.x, spot.y, all_phis, spot.radius)
     thetas, phis = all_thetas[keep].tolist(), all_phis[keep].tolist()
     if not phis:
         return None

@@ -6,9 +6,11 @@ planar prediction vouches for (:func:`tamp.task.push.candidate_pushes`,
 :func:`tamp.task.pull.candidate_pulls`) is scored by the clearing search
 (:func:`~tamp.task.clearing.hand_clearing`) on the scene it predicts: the fewest picks
 after which the object can be grasped. Moves with no order are dropped; the rest are ranked
-low pushes first (the finger meets the object just above the floor; carried over the objects,
-as for a push from above or a pull, it meets it high up and tips most of them), then by that
-count, then by the shorter move, then by the direction nearest the one to the base.
+with the lines the arm's reach model says it cannot follow last (:func:`arm_follows`), low
+pushes first (the finger meets the object just above the floor; carried over the objects, as
+for a push from above or a pull, it meets it high up and tips most of them), then by that
+count, then by the reach the moved objects lose (:func:`reach_lost`), then by the shorter
+move, then by the direction nearest the one to the base.
 When no single move leaves an order, moves are looked at two deep: the first moves of the
 first pairs after which an order exists are offered (the episode observes and chooses again
 after the one it makes). The episode plans them in turn (:mod:`tamp.executor.push`,
@@ -20,14 +22,19 @@ from __future__ import annotations
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 
+import numpy as np
+
 from tamp.core.hand import HandModel
 from tamp.scene import Scene
-from tamp.task.angles import SEARCH_CONE_DEG
+from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, points_out
 from tamp.task.clearing import hand_clearing
+from tamp.task.hand import DISC
 from tamp.task.pull import Pull, PullOptions, candidate_pulls
 from tamp.task.push import Push, PushOptions, candidate_pushes
+from tamp.task.walls import leaves_between_walls
 
-__all__ = ["PushKey", "RoundOrder", "is_refused", "push_key", "ranked_pushes", "round_order"]
+__all__ = ["PushKey", "RoundOrder", "arm_follows", "is_refused", "push_key", "ranked_pushes",
+           "reach_lost", "reached_directions", "round_order"]
 
 
 @dataclass(frozen=True)
@@ -94,6 +101,43 @@ def round_order(scene: Scene, hand: HandModel) -> RoundOrder:
     return RoundOrder(None if order is None else tuple(p.object for p in order), cone)
 
 
+def arm_follows(move: Push, scene: Scene, hand: HandModel) -> bool:
+    """The cheap line-following test of a push or pull: the arm reaches, with the hand turned
+    as for a grasp along the move's ``phi``, the moved object's place at the line's start and
+    at its end (``hand.arm_reach``; always without a model). The reach model's side grasps
+    stand in for the rolled hand, whose roll is joint 6's, which turns freely; the 3D checks
+    still decide every move."""
+    reach = hand.arm_reach
+    if reach is None:
+        return True
+    obj = scene.object(move.object)
+    _, x1, y1 = move.moved[0]
+    return bool(reach.reaches(np.array([obj.x, x1]), np.array([obj.y, y1]), move.phi,
+                             obj.radius).all())
+
+
+def reached_directions(scene: Scene, object_id: str, hand: HandModel) -> int:
+    """How many directions of the 1 deg grid over the arm's cone the reach model lets
+    ``object_id`` leave by where it stands, between the side walls (0 without a model)."""
+    reach = hand.arm_reach
+    if reach is None:
+        return 0
+    obj = scene.object(object_id)
+    phis = bearing_to_base(obj.x, obj.y, scene.robot.base) + cone_offsets(SEARCH_CONE_DEG)
+    keep = points_out(phis) & leaves_between_walls(scene, object_id, phis, DISC)
+    return int((keep & reach.reaches(obj.x, obj.y, phis, obj.radius)).sum())
+
+
+def reach_lost(move: Push, before: Scene, after: Scene, hand: HandModel) -> int:
+    """The reached directions (:func:`reached_directions`) the moved objects lose by the move,
+    summed over them (gains count nothing): a move that leaves an object less reachable
+    scores worse."""
+    if hand.arm_reach is None:
+        return 0
+    return sum(max(reached_directions(before, name, hand) - reached_directions(after, name, hand),
+                   0) for name in move.pushed)
+
+
 def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None,
                   half_angle_deg: float = SEARCH_CONE_DEG,
@@ -152,15 +196,19 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         return None if order is None else len(order)
 
     firsts = sorted((p for p in moves(scene, objects) if not is_refused(p, skip)),
-                    key=lambda p: p.high)
+                    key=lambda p: (not arm_follows(p, scene, hand), p.high))
     firsts = firsts[:limit]
     scored = []
     for k, push in enumerate(firsts):
-        n = picks_after(push.apply(scene), max_states)
+        pushed = push.apply(scene)
+        n = picks_after(pushed, max_states)
         if n is not None:
-            # low pushes first: the finger meets the object just above the floor, where a
-            # push from above or a pull meets it high up and tips most; then fewest picks
-            scored.append(((push.high, n, push.distance, k), push, n))
+            # lines the arm's reach model says it cannot follow last; then low pushes: the
+            # finger meets the object just above the floor, where a push from above or a pull
+            # meets it high up and tips most; then fewest picks, then the reach the moved
+            # objects lose, then the shorter move
+            scored.append(((not arm_follows(push, scene, hand), push.high, n,
+                            reach_lost(push, scene, pushed, hand), push.distance, k), push, n))
     scored.sort(key=lambda s: s[0])
     if scored:
         yield from ((push, n) for _, push, n in scored)

@@ -226,7 +226,8 @@ def _build(layout: SlideLayout, objects: list[int]) -> list[SlideTable]:
     exits = phi0_1 + np.minimum(np.maximum(rel, lo + EXIT_INSET), hi - EXIT_INSET)
     reach = layout.hand.arm_reach
     if reach is not None:  # the grasp along phi (where measured) and the pull-out at p1
-        keep &= reach.reaches(x0, y0, phi) & reach.reaches(x1, y1, exits)
+        radius = layout.radius[index]
+        keep &= reach.reaches(x0, y0, phi, radius) & reach.reaches(x1, y1, exits, radius)
     owner, index, theta, s, phi, x1, y1, exits = (
         a[keep] for a in (owner, index, theta, s, phi, x1, y1, exits))
     if index.size == 0:
