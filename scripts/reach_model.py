@@ -5,8 +5,10 @@ directions the arm reaches from each point of the shelf floor, for the robot, mo
 of a scene. Run it again when any of them changes: the task layer only uses a model whose key
 matches the scene's (else a scene measures and caches its own on first use)::
 
-    python scripts/reach_model.py                  # measure for the default scene, write
+    python scripts/reach_model.py --ship           # measure for the default scene, write
                                                    # robots/<model>/reach.json
+    python scripts/reach_model.py --scene S.json   # measure for S's robot, base and shelf,
+                                                   # into the cache folder
     python scripts/reach_model.py --check 2000     # random grasps: the model against the IK
 
 ``--check`` draws grasps the way the benches' objects come (radius U(3, 3.75) cm, anywhere
@@ -31,7 +33,7 @@ from tamp.executor.arm import Arm, MotionSettings
 from tamp.executor.checkers import Checkers
 from tamp.executor.hand import robot_hand
 from tamp.executor.pick import closable_grasp
-from tamp.executor.reach import measure_reach, reach_for, shipped_path
+from tamp.executor.reach import cached_path, measure_reach, reach_for, shipped_path
 from tamp.outputs import write_text
 from tamp.paths import DEFAULT_SCENE
 from tamp.scenario import load_scene
@@ -89,7 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", default=str(DEFAULT_SCENE),
                         help="the scene whose robot, base and shelf to measure")
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", help="where to write the model (default: beside the URDF)")
+    parser.add_argument("--ship", action="store_true",
+                        help="write it beside the robot's URDF, shipped with the robot "
+                             "(default: the cache folder, where the commands find it)")
+    parser.add_argument("--out", help="write it here instead")
     parser.add_argument("--check", type=int, metavar="N",
                         help="check the model against the IK on N random grasps instead")
     parser.add_argument("--seed", type=int, default=7)
@@ -107,7 +112,10 @@ def main(argv: list[str] | None = None) -> int:
     print(file=sys.stderr)
     table = model.table
     reached, missed = int((table == 1).sum()), int((table == 0).sum())
-    out = args.out or shipped_path(scene.robot.model)
+    out = args.out or (shipped_path(scene.robot.model) if args.ship else cached_path(model.key))
+    if out is None:
+        print("the cache is off (TAMP_CACHE_DIR=off): say where with --out", file=sys.stderr)
+        return 2
     write_text(out, json.dumps(model.to_json()))
     print(f"{reached + missed} grasps on a {len(model.xs)} x {len(model.ys)} grid, "
           f"{model.step_deg:g} deg apart: {reached} reached ({reached / (reached + missed):.2%})"

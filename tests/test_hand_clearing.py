@@ -246,3 +246,43 @@ def test_an_object_touching_a_neighbour_is_pulled_out_away_from_it() -> None:
 
 def test_the_preshaped_hand_stops_short_by_the_side_grasps_limit() -> None:
     assert PRESHAPED.stop_short == GraspOptions().max_backoff
+
+
+def test_the_incremental_table_gives_the_picks_the_whole_one_gives() -> None:
+    from tamp.executor.hand import hand_for
+    from tamp.task.clearing import ClearingTables
+    from tamp.task.pull import candidate_pulls
+    from tamp.task.push import candidate_pushes
+
+    compared = 0
+    for n, seed in ((10, 1), (20, 7), (8, 5)):
+        scene = generate(GeneratorOptions(n=n), seed)
+        hand = hand_for("robot", scene)  # the arm's reach too
+        tables = ClearingTables(scene, hand=hand)
+        assert hand_clearing(scene, scene.target, hand=hand, tables=tables) == hand_clearing(
+            scene, scene.target, hand=hand)
+        moves = candidate_pushes(scene) + candidate_pulls(scene)
+        for move in moves[::max(len(moves) // 12, 1)]:
+            after = move.apply(scene)
+            assert hand_clearing(after, scene.target, hand=hand, tables=tables,
+                                 max_states=3000) == hand_clearing(
+                after, scene.target, hand=hand, max_states=3000)
+            # and after a second move, relative to the same base
+            for second in candidate_pushes(after)[:2]:
+                twice = second.apply(after)
+                assert hand_clearing(twice, scene.target, hand=hand, tables=tables,
+                                     max_states=500) == hand_clearing(
+                    twice, scene.target, hand=hand, max_states=500)
+            compared += 1
+    assert compared > 20
+
+
+def test_tables_made_for_other_arguments_are_not_read() -> None:
+    from tamp.task.clearing import ClearingTables
+
+    hand = robot_hand("jaco6")
+    scene = generate(GeneratorOptions(n=10), 1)
+    tables = ClearingTables(scene, hand=hand, half_angle_deg=45.0)
+    assert not tables.same_search(70.0, True, hand, None, ())
+    assert hand_clearing(scene, scene.target, hand=hand, tables=tables) == hand_clearing(
+        scene, scene.target, hand=hand)

@@ -194,7 +194,7 @@ def test_the_shipped_model_is_the_default_shelf_s_and_reads_back() -> None:
     assert reach_for(scene, HAND, measure=False) == shipped
     table = shipped.table
     measured = (table != UNMEASURED).sum()
-    assert measured > 5000 and (table == REACHED).sum() / measured > 0.8
+    assert measured > 9000 and (table == REACHED).sum() / measured > 0.8
 
 
 def test_another_shelf_is_not_read_the_shipped_model(monkeypatch, caplog) -> None:
@@ -228,10 +228,58 @@ def test_a_model_measured_once_is_read_from_the_cache(monkeypatch, tmp_path) -> 
 
 def test_a_smaller_object_reads_the_measured_cylinder_as_far_from_the_walls() -> None:
     # misses along the back wall: the measured cylinder (r 3.75 cm) touching it
-    back = replace(model_where(lambda x, y, deg: y == YS[-1]), radius=0.0375)
+    back = replace(model_where(lambda x, y, deg: y == YS[-1]), radius=0.0375, width=0.6,
+                   depth=0.5)
     touching = 0.5 - 0.03  # a 3 cm object touching the back wall
     assert not back.reaches(0.3, touching, math.radians(270.0), 0.03)
     # the same centre without a radius reads the measured cylinder's place, a row nearer
     assert not back.reaches(0.3, YS[-1], math.radians(270.0))
     # 3 cm off the wall it reads the rows before the last (a whole grid step away)
     assert back.reaches(0.3, touching - 0.03, math.radians(270.0), 0.03)
+
+
+# --- the episode -------------------------------------------------------------------------
+
+
+def test_a_target_the_arm_reaches_in_no_direction_ends_the_episode_at_once() -> None:
+    from tamp.executor.episode import run_episode
+    from tamp.executor.options import EpisodeOptions
+
+    deep_model = replace(model_where(lambda x, y, deg: y > 0.40), radius=0.0375, width=0.6,
+                         depth=0.5)
+    scene = generate(GeneratorOptions(n=4), 0)
+    t = SceneObject("t", 0.30, 0.47, 0.03, 0.12)  # against the back wall: no floor behind
+    scene = replace(scene.with_objects((*[o for o in scene.objects
+                                          if math.hypot(o.x - t.x, o.y - t.y) > 0.08], t)),
+                    target="t")
+    result = run_episode(scene, EpisodeOptions(physics=False, hand=replace(
+        HAND, arm_reach=deep_model)))
+    assert not result.success and result.failure.kind == "unreachable"
+    assert result.failure.object == "t" and "deg tried" in result.failure.detail
+    assert result.steps == (), "no push or pull in vain"
+
+
+# --- pushes and pulls --------------------------------------------------------------------
+
+
+def test_a_push_into_a_region_out_of_reach_is_not_followed_and_loses_reach() -> None:
+    from tamp.task.push import Push
+    from tamp.task.push_search import arm_follows, reach_lost
+
+    deep = replace(model_where(lambda x, y, deg: y > 0.35), radius=0.0375, width=0.6,
+                   depth=0.5)
+    hand = replace(HAND, arm_reach=deep)
+    scene = generate(GeneratorOptions(n=4), 0)
+    a = SceneObject("a", 0.30, 0.25, 0.03, 0.12)
+    scene = replace(scene.with_objects((*[o for o in scene.objects
+                                          if math.hypot(o.x - a.x, o.y - a.y) > 0.1], a)),
+                    target="a")
+    phi = math.radians(270.0)  # the hand leaves along -y: the push moves a along +y
+    shallow = Push("a", phi, 0.05, (("a", 0.30, 0.30),))
+    deep_push = Push("a", phi, 0.15, (("a", 0.30, 0.40),))
+    assert arm_follows(shallow, scene, hand) and not arm_follows(deep_push, scene, hand)
+    assert reach_lost(shallow, scene, shallow.apply(scene), hand) == 0
+    assert reach_lost(deep_push, scene, deep_push.apply(scene), hand) > 0
+    # without a model every line is followed and nothing is lost
+    assert arm_follows(deep_push, scene, HAND)
+    assert reach_lost(deep_push, scene, deep_push.apply(scene), HAND) == 0

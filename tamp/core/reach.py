@@ -8,16 +8,17 @@ imports the other. Numpy only.
 The model is a table of samples: on a grid of object positions (x, y) and of world pull-out
 directions phi (every :attr:`ReachModel.step_deg` from 180 deg, the shelf's left wall, round
 to 360 deg, its right), each sample says whether the grasp the executor plans along phi for
-an object standing at (x, y) alone has verified IK for its pre-grasp, grasp and retreat
-(:data:`REACHED`), has none (:data:`MISSED`), or was not measured (:data:`UNMEASURED`:
-outside the arm's cone, or a direction whose straight pull-out the side walls close).
+an object standing at (x, y) alone has verified IK for its pre-grasp, grasp and retreat (for
+a direction whose straight pull-out the side walls close, its pre-grasp and grasp: the first
+leg of a slide-and-pull) (:data:`REACHED`), has none (:data:`MISSED`), or was not measured
+(:data:`UNMEASURED`: outside the arm's cone).
 
 The reading is conservative, so that the plan never asks for a direction the arm cannot
 reach (docs/design.md, "Reach"):
 
 - an object of radius r stands where the measured cylinder (radius R) would stand as far
-  from the walls: its centre's floor, [r, W - r] x [r, D - r], maps linearly onto the grid's
-  [R, W - R] x [R, D - R] (the walls decide most misses);
+  from the walls: its centre's floor, [r, W - r] x [r, D - r], maps linearly onto the
+  measured cylinder's, [R, W - R] x [R, D - R] (the walls decide most misses);
 - a position reads the grid cells that bracket it in x and in y (four; one where it lies on
   a grid line in both; positions beyond the grid read its edge);
 - a direction phi strictly between two grid directions reads both, one on a grid direction
@@ -65,6 +66,9 @@ class ReachModel:
         whose key differs from the scene's is not used for it (:mod:`tamp.executor.reach`).
     radius : float
         The radius of the object the grasps were measured on (m).
+    width, depth : float
+        The shelf's inner width and depth it was measured in (m; 0: positions are read as
+        they are, whatever an object's radius).
     """
 
     xs: tuple[float, ...]
@@ -73,6 +77,8 @@ class ReachModel:
     samples: tuple[int, ...]
     key: str = ""
     radius: float = 0.0
+    width: float = 0.0
+    depth: float = 0.0
     _table: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -98,8 +104,10 @@ class ReachModel:
 
     def __eq__(self, other: object) -> bool:
         return (isinstance(other, ReachModel)
-                and (self.xs, self.ys, self.step_deg, self.key, self.radius)
-                == (other.xs, other.ys, other.step_deg, other.key, other.radius)
+                and (self.xs, self.ys, self.step_deg, self.key, self.radius, self.width,
+                     self.depth)
+                == (other.xs, other.ys, other.step_deg, other.key, other.radius, other.width,
+                    other.depth)
                 and np.array_equal(self._table, other._table))
 
     def __hash__(self) -> int:
@@ -143,16 +151,14 @@ class ReachModel:
         in y, mapped linearly onto the grid's [R, W - R] and [R, D - R] (R the measured
         radius). The walls decide most misses (the fingertips against the back wall, the
         fingers against a side wall), and a smaller object's centre stands nearer them."""
-        if radius is None or self.radius <= 0.0:
+        if radius is None or self.radius <= 0.0 or self.width <= 0.0 or self.depth <= 0.0:
             return x, y
         r = np.asarray(radius, dtype=float)
+        big = self.radius
         out = []
-        for grid, v in ((self.xs, x), (self.ys, y)):
-            lo, hi = grid[0], grid[-1]
-            # the shelf's inner size along this axis is hi + R; an object of r spans
-            # [r, hi + R - r]
-            span = np.maximum(hi + self.radius - 2.0 * r, 1e-9)
-            out.append(lo + (v - r) * (hi - lo) / span)
+        for size, v in ((self.width, x), (self.depth, y)):
+            span = np.maximum(size - 2.0 * r, 1e-9)
+            out.append(big + (v - r) * (size - 2.0 * big) / span)
         return out[0], out[1]
 
     def missed_at(self, x: ArrayLike, y: ArrayLike, radius: ArrayLike | None = None
@@ -196,7 +202,8 @@ class ReachModel:
     def to_json(self) -> dict[str, Any]:
         """The model as a JSON object (:meth:`from_json` reads it back exactly)."""
         return {"xs": list(self.xs), "ys": list(self.ys), "step_deg": self.step_deg,
-                "key": self.key, "radius": self.radius,
+                "key": self.key, "radius": self.radius, "width": self.width,
+                "depth": self.depth,
                 "samples": "".join("x.r"[v + 1] for v in self.samples)}
 
     @classmethod
@@ -208,6 +215,7 @@ class ReachModel:
             return cls(xs=tuple(float(v) for v in data["xs"]),
                        ys=tuple(float(v) for v in data["ys"]),
                        step_deg=float(data["step_deg"]), samples=samples,
-                       key=str(data.get("key", "")), radius=float(data.get("radius", 0.0)))
+                       key=str(data.get("key", "")), radius=float(data.get("radius", 0.0)),
+                       width=float(data.get("width", 0.0)), depth=float(data.get("depth", 0.0)))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"malformed reach model: {exc}") from None

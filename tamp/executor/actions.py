@@ -103,6 +103,9 @@ class FailureKind(StrEnum):
     """The target no longer stands on the shelf."""
     TASK_INFEASIBLE = "task_infeasible"
     """The task layer finds no plan (the walls trap the target)."""
+    UNREACHABLE = "unreachable"
+    """The arm reaches the target in no direction of its cone (its reach model,
+    docs/design.md "Reach"), and no push or pull brings it into reach."""
     NO_CANDIDATE = "no_candidate"
     """The round had no pick to try: none of the plan's picks is accessible now."""
 

@@ -63,7 +63,7 @@ from tamp.sim.control import Controller, ControlOptions, FrameHook
 from tamp.sim.interpreter import SegmentInterpreter
 from tamp.sim.snapshot import copy_state
 from tamp.sim.world import World
-from tamp.task.geometry import Layout
+from tamp.task.geometry import Layout, trapped
 from tamp.task.hand import DISC
 from tamp.task.methods import get_method
 
@@ -73,6 +73,22 @@ _log = logging.getLogger(__name__)
 
 #: Called with each step as soon as it has been executed (e.g. to print it).
 StepHook = Callable[[Step], None]
+
+
+def _out_of_reach(scene: Scene, layout: Layout) -> EpisodeFailure | None:
+    """The ``unreachable`` failure when the arm's reach alone leaves the target no way out
+    (the walls and the cone leave it some), else ``None``."""
+    hand = layout.hand
+    t = layout.target
+    if hand.arm_reach is None or not trapped(layout)[t]:
+        return None
+    if trapped(layout.for_hand(scene, replace(hand, arm_reach=None)))[t]:
+        return None  # the walls trap it anyway: the task layer's own reason says so
+    lo, hi = (math.degrees(layout.phi0[t] + v) % 360.0 for v in layout.window[t])
+    return EpisodeFailure(FailureKind.UNREACHABLE, scene.target,
+                          f"{scene.target} is out of the arm's reach in every direction "
+                          f"({lo:.0f}-{hi:.0f} deg tried), and no push or pull brings it "
+                          "into reach")
 
 
 class _Episode:
@@ -146,7 +162,8 @@ class _Episode:
             found, failure = None, None
             if not plan.feasible:
                 found = self._first(scene, self.pushes.needed("the task layer finds no plan"))
-                failure = EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason))
+                failure = (_out_of_reach(scene, layout) or
+                           EpisodeFailure(FailureKind.TASK_INFEASIBLE, target, str(plan.reason)))
             elif self.pushes.must_push:
                 found = self._first(scene, self.pushes.needed(
                     f"no order of grasps frees {target}"))

@@ -46,7 +46,7 @@ from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, wrap
 from tamp.task.geometry import Layout, free_intervals, in_intervals
 
 __all__ = ["GRID", "MEASURE_ENV", "MEASURE_LIMIT", "RADIUS", "ReachCase", "measure_reach",
-           "reach_cases", "reach_for", "reach_key", "shipped_path"]
+           "cached_path", "reach_cases", "reach_for", "reach_key", "shipped_path"]
 
 _log = logging.getLogger(__name__)
 
@@ -57,10 +57,15 @@ STEP_DEG = 5.0
 #: The cylinder measured: the largest of the paper's distribution (m), whose fingers open
 #: widest; its height (m).
 RADIUS, HEIGHT = 0.0375, 0.12
+#: The gap (m) the outermost measured positions keep from the walls. A grasp touching the
+#: back wall fails whatever the direction (the fingertips would have to stop short beyond the
+#: side grasp's 30 mm), and one 8 mm off it often succeeds, far finer than the grid: objects
+#: nearer the walls than this read the outermost cells, measured this far off.
+WALL_GAP = 0.01
 #: Name of the model file shipped beside a robot's URDF.
 SHIPPED = "reach.json"
 #: Bumped when what is measured changes: a new key for every scene.
-_VERSION = 1
+_VERSION = 2
 #: The environment variable that turns measuring a missing model off (``0``).
 MEASURE_ENV = "TAMP_MEASURE_REACH"
 #: Largest measurement made unasked (grasps): about twice the default shelf's.
@@ -89,7 +94,7 @@ def reach_key(scene: Scene, mount: RobotMount = DEFAULT_MOUNT) -> str:
     h.update(json.dumps([_VERSION, scene.robot.model, list(scene.robot.base),
                          [mount.height, mount.yaw_deg],
                          [scene.shelf.width, scene.shelf.depth, scene.shelf.height],
-                         GRID, STEP_DEG, RADIUS, HEIGHT, SEARCH_CONE_DEG,
+                         GRID, STEP_DEG, RADIUS, HEIGHT, WALL_GAP, SEARCH_CONE_DEG,
                          repr(GraspOptions())]).encode())
     # the config by value (not where it is installed), and the URDF by its bytes
     config = {f.name: getattr(robot, f.name) for f in dataclasses.fields(robot)
@@ -100,10 +105,11 @@ def reach_key(scene: Scene, mount: RobotMount = DEFAULT_MOUNT) -> str:
 
 
 def _grid(length: float) -> list[float]:
-    """Positions from RADIUS to ``length`` - RADIUS, at most GRID apart, evenly spaced."""
-    span = length - 2.0 * RADIUS
-    n = max(int(math.ceil(span / GRID - 1e-9)), 1) + 1
-    return np.linspace(RADIUS, length - RADIUS, n).tolist()
+    """Positions from RADIUS + WALL_GAP to ``length`` - RADIUS - WALL_GAP, at most GRID apart,
+    evenly spaced."""
+    lo, hi = RADIUS + WALL_GAP, length - RADIUS - WALL_GAP
+    n = max(int(math.ceil((hi - lo) / GRID - 1e-9)), 1) + 1
+    return np.linspace(lo, hi, n).tolist()
 
 
 def _lone(scene: Scene, x: float, y: float) -> Scene:
@@ -117,7 +123,8 @@ def reach_cases(scene: Scene, hand: HandModel) -> tuple[list[float], list[float]
     A direction is measured when it lies in the arm's cone (:data:`SEARCH_CONE_DEG` about the
     direction to the base) and the side walls leave the robot hand's straight pull-out open
     there (:func:`tamp.task.geometry.free_intervals` of a lone object). The others are
-    :data:`~tamp.core.reach.UNMEASURED`.
+    :data:`~tamp.core.reach.UNMEASURED`: the first leg of a slide-and-pull, along a
+    direction the walls close, is the 3D checks' to decide.
     """
     xs, ys = _grid(scene.shelf.width), _grid(scene.shelf.depth)
     phis = np.radians(FIRST_DEG + STEP_DEG * np.arange(round(180.0 / STEP_DEG) + 1))
@@ -205,12 +212,18 @@ def measure_reach(scene: Scene, hand: HandModel, *, mount: RobotMount = DEFAULT_
     _log.info("reach measured: %d grasps in %.0f s", len(cases), time.perf_counter() - start)
     return ReachModel(xs=tuple(xs), ys=tuple(ys), step_deg=STEP_DEG,
                       samples=tuple(table.ravel().tolist()), key=reach_key(scene, mount),
-                      radius=RADIUS)
+                      radius=RADIUS, width=scene.shelf.width, depth=scene.shelf.depth)
 
 
 def shipped_path(model: str) -> Path:
     """Where the model of robot ``model`` is shipped: ``reach.json`` beside its URDF."""
     return Path(get_robot(model).urdf_path).parent / SHIPPED
+
+
+def cached_path(key: str) -> Path | None:
+    """Where the cache keeps the model of ``key`` (``None``: the cache is off)."""
+    folder = cache_dir()
+    return None if folder is None else folder / f"reach-{key}.json"
 
 
 def _read(path: Path, key: str) -> ReachModel | None:
@@ -240,7 +253,7 @@ def reach_for(scene: Scene, hand: HandModel, mount: RobotMount = DEFAULT_MOUNT, 
     if found is not None:
         return found
     folder = cache_dir()
-    path = None if folder is None else folder / f"reach-{key}.json"
+    path = cached_path(key)
     if path is not None:
         found = _read(path, key)
         if found is not None:

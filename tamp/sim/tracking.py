@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tamp.sim.snapshot import copy_state
 from tamp.sim.world import World
 
 __all__ = ["SegmentTrack", "TrackingMonitor", "hand_links"]
@@ -126,7 +127,6 @@ class TrackingMonitor:
     # --------------------------------------------------------------- bookkeeping
     def observe(self) -> None:
         """The planner saw the executed world as it is now: so does the shadow."""
-        from tamp.sim.snapshot import copy_state
         copy_state(self.world, self.shadow)
 
     def action(self, objects: tuple[str, ...]) -> None:

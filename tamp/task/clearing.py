@@ -14,6 +14,7 @@ The footprint is conservative and knows no IK: the 3D checks still decide every 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Collection, Mapping, Sequence
@@ -26,10 +27,10 @@ from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, points_out, wrap
 from tamp.task.geometry import Layout
 from tamp.task.hand import DISC, PRESHAPED, needed_backoff
-from tamp.task.slide import Slide, SlideTable
+from tamp.task.slide import Slide, SlideTable, blocked_by
 from tamp.task.walls import leaves_between_walls
 
-__all__ = ["EXCLUDED_HALF_WIDTH", "HandPick", "hand_clearing"]
+__all__ = ["EXCLUDED_HALF_WIDTH", "ClearingTables", "HandPick", "hand_clearing"]
 
 #: Half-width (rad) of the band left out around each excluded direction: the executor tries
 #: directions 5 deg apart, so a failed one stands for the untried ones up to its neighbours.
@@ -79,6 +80,57 @@ def _outside_bands(phis: np.ndarray, avoid: np.ndarray) -> np.ndarray:
     return ~(np.abs(wrap(phis[:, None] - avoid[None, :])) < EXCLUDED_HALF_WIDTH).any(axis=1)
 
 
+def _straight(scene: Scene, i: int, offsets: np.ndarray, walls: bool, hand: HandModel,
+              avoid: np.ndarray) -> np.ndarray:
+    """Object i's straight candidate directions (world, rad), nearest the base first."""
+    obj = scene.objects[i]
+    around = bearing_to_base(obj.x, obj.y, scene.robot.base) + offsets
+    keep = points_out(around)
+    if walls:
+        keep &= leaves_between_walls(scene, obj.id, around, DISC)  # the object's corridor
+    keep &= _outside_bands(around, avoid)
+    if hand.arm_reach is not None:
+        keep &= hand.arm_reach.reaches(obj.x, obj.y, around, obj.radius)
+    return around[keep]
+
+
+def _hits(scene: Scene, i: int, candidates: np.ndarray, hand: HandModel,
+          others: Sequence[int]) -> np.ndarray:
+    """Rows of ``others`` (indices into ``scene.objects``, not i): which hit object i's hand
+    along each candidate, shape (len(others), D)."""
+    if not candidates.size or not len(others):
+        return np.zeros((len(others), candidates.size), dtype=bool)
+    objects = scene.objects
+    # needed_backoff rows come in scene order, the object itself left out
+    few = scene if len(others) == len(objects) - 1 else _replace_objects(
+        scene, (objects[i], *(objects[j] for j in others)))
+    return needed_backoff(few, objects[i].id, candidates, hand) > hand.stop_short
+
+
+def _replace_objects(scene: Scene, objects: tuple) -> Scene:
+    # a view of some of the scene's objects for the footprint's arithmetic: not a scene to
+    # validate or keep
+    return dataclasses.replace(scene, objects=objects)
+
+
+def _entry(scene: Scene, i: int, straight: np.ndarray, hand: HandModel, avoid: np.ndarray,
+           table: SlideTable | None) -> tuple[np.ndarray, np.ndarray,
+                                              tuple[int, SlideTable | None, np.ndarray]]:
+    """Object i's candidates (straight, then its slides' outside the avoided bands), the hit
+    rows of every object, and the slide bookkeeping of :class:`_Table`."""
+    n = len(scene.objects)
+    row = np.zeros((n, straight.size), dtype=bool)
+    row[np.arange(n) != i] = _hits(scene, i, straight, hand, [j for j in range(n) if j != i])
+    ways: tuple[int, SlideTable | None, np.ndarray] = (straight.size, None, np.zeros(0))
+    candidates = straight
+    if table is not None:
+        kept = _outside_bands(table.phis, avoid)
+        candidates = np.concatenate([straight, table.phis[kept]])
+        row = np.concatenate([row, table.blocked[kept].T], axis=1)
+        ways = (straight.size, table, np.flatnonzero(kept))
+    return candidates, row, ways
+
+
 def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
            excluded: Mapping[str, Sequence[float]], straight_only: Collection[str] = ()
            ) -> _Table:
@@ -89,31 +141,110 @@ def _table(scene: Scene, half_angle_deg: float, walls: bool, hand: HandModel,
         layout.build_slide_tables([i for i, o in enumerate(scene.objects)
                                    if o.id not in straight_only])
     for i, obj in enumerate(scene.objects):
-        phi0 = bearing_to_base(obj.x, obj.y, scene.robot.base)
         avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
-        around = phi0 + offsets
-        keep = points_out(around)
-        if walls:
-            keep &= leaves_between_walls(scene, obj.id, around, DISC)  # the object's corridor
-        keep &= _outside_bands(around, avoid)
-        if hand.arm_reach is not None:
-            keep &= hand.arm_reach.reaches(obj.x, obj.y, around, obj.radius)
-        candidates = around[keep]
-        row = np.zeros((len(scene.objects), candidates.size), dtype=bool)
-        if candidates.size:
-            hit = needed_backoff(scene, obj.id, candidates, hand) > hand.stop_short
-            row[np.arange(len(scene.objects)) != i] = hit
-        ways: tuple[int, SlideTable | None, np.ndarray] = (candidates.size, None, np.zeros(0))
-        if layout is not None and obj.id not in straight_only:
-            table = layout.slide_table(i)
-            kept = _outside_bands(table.phis, avoid)
-            candidates = np.concatenate([candidates, table.phis[kept]])
-            row = np.concatenate([row, table.blocked[kept].T], axis=1)
-            ways = (ways[0], table, np.flatnonzero(kept))
+        table = (layout.slide_table(i) if layout is not None and obj.id not in straight_only
+                 else None)
+        candidates, row, ways = _entry(scene, i, _straight(scene, i, offsets, walls, hand,
+                                                           avoid), hand, avoid, table)
         phis.append(candidates)
         hits.append(row)
         slides.append(ways)
     return _Table(tuple(phis), tuple(hits), tuple(slides))
+
+
+class ClearingTables:
+    """The footprint search's tables of one scene, and of scenes that differ from it only in
+    where a few objects stand (a push's or a pull's prediction), computed incrementally.
+
+    For such a scene only the moved objects' own entries are computed again; every other
+    object keeps its candidate directions and slide table, and only the rows of the moved
+    objects (which of them hit its hand, which block its slides) are tested again, element
+    for element as :func:`hand_clearing` would (:func:`tamp.task.slide.blocked_by`). So
+    :func:`hand_clearing` with ``tables=`` gives the very picks it gives without.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene the candidates are predicted from.
+    half_angle_deg, walls, hand, excluded, straight_only
+        As :func:`hand_clearing`'s.
+    """
+
+    def __init__(self, scene: Scene, *, half_angle_deg: float = SEARCH_CONE_DEG,
+                 walls: bool = True, hand: HandModel = PRESHAPED,
+                 excluded: Mapping[str, Sequence[float]] | None = None,
+                 straight_only: Collection[str] = ()) -> None:
+        self.scene = scene
+        self._args = (half_angle_deg, walls, hand, dict(excluded or {}), tuple(straight_only))
+        self.base = _table(scene, *self._args)
+
+    def same_search(self, half_angle_deg: float, walls: bool, hand: HandModel,
+                    excluded: Mapping[str, Sequence[float]] | None,
+                    straight_only: Collection[str]) -> bool:
+        """Whether a search with these arguments reads these tables."""
+        return self._args == (half_angle_deg, walls, hand, dict(excluded or {}),
+                              tuple(straight_only))
+
+    def table(self, scene: Scene) -> _Table:
+        """The table of ``scene``: the base scene's with moved objects computed again (a
+        scene with other objects, or other sizes, is computed whole)."""
+        base_objects = self.scene.objects
+        if len(scene.objects) != len(base_objects) or any(
+                a.id != b.id or a.radius != b.radius or a.height != b.height
+                for a, b in zip(base_objects, scene.objects, strict=True)) or (
+                scene.shelf != self.scene.shelf or scene.robot != self.scene.robot):
+            return _table(scene, *self._args)
+        moved = [i for i, (a, b) in enumerate(zip(base_objects, scene.objects, strict=True))
+                 if (a.x, a.y) != (b.x, b.y)]
+        if not moved:
+            return self.base
+        half_angle_deg, walls, hand, excluded, straight_only = self._args
+        offsets = cone_offsets(half_angle_deg)
+        new_tables: dict[int, SlideTable] = {}
+        slides_of = [i for i in moved if scene.objects[i].id not in straight_only]
+        if hand.slide and slides_of:
+            layout = Layout.from_scene(scene, hand)
+            layout.build_slide_tables(slides_of)
+            new_tables = {i: layout.slide_table(i) for i in slides_of}
+        moved_xy = np.array([(scene.objects[j].x, scene.objects[j].y) for j in moved])
+        moved_r = np.array([scene.objects[j].radius for j in moved])
+        # the moved objects' columns of every other object's slide table, in one sweep
+        kept_tables = [i for i, (_, t, _) in enumerate(self.base.slides)
+                       if t is not None and i not in moved]
+        columns = dict(zip(kept_tables, blocked_by(
+            [self.base.slides[i][1] for i in kept_tables], hand,
+            np.array([(scene.objects[i].x, scene.objects[i].y) for i in kept_tables]),
+            np.array([scene.objects[i].radius for i in kept_tables]),
+            np.array([bearing_to_base(scene.objects[i].x, scene.objects[i].y,
+                                      scene.robot.base) for i in kept_tables]),
+            moved_xy, moved_r), strict=True))
+        phis, hits, slides = [], [], []
+        for i, obj in enumerate(scene.objects):
+            avoid = np.asarray(excluded.get(obj.id, ()), dtype=float)
+            if i in moved:
+                candidates, row, ways = _entry(scene, i, _straight(
+                    scene, i, offsets, walls, hand, avoid), hand, avoid, new_tables.get(i))
+            else:
+                candidates, row, ways = self._patched(scene, i, moved, columns.get(i), hand)
+            phis.append(candidates)
+            hits.append(row)
+            slides.append(ways)
+        return _Table(tuple(phis), tuple(hits), tuple(slides))
+
+    def _patched(self, scene: Scene, i: int, moved: list[int], columns: np.ndarray | None,
+                 hand: HandModel):
+        """Object i's base entry with the moved objects' rows tested again (``columns``: which
+        of them block its slides)."""
+        candidates = self.base.phis[i]
+        straight, table, kept = self.base.slides[i]
+        row = self.base.hits[i].copy()
+        row[moved, :straight] = _hits(scene, i, candidates[:straight], hand, moved)
+        if table is not None and columns is not None:
+            blocked = table.blocked.copy()
+            blocked[:, moved] = columns
+            table = SlideTable(table.phis, table.distances, table.exits, blocked, table.thetas)
+            row[moved, straight:] = blocked[kept.astype(int)][:, moved].T
+        return candidates, row, (straight, table, kept)
 
 
 def _clear_direction(table: _Table, i: int, present: np.ndarray
@@ -128,7 +259,8 @@ def hand_clearing(scene: Scene, object_id: str, *,
                   walls: bool = True, hand: HandModel = PRESHAPED,
                   max_picks: int = 12, max_states: int = 20000,
                   excluded: Mapping[str, Sequence[float]] | None = None,
-                  pinned: Collection[str] = (), straight_only: Collection[str] = ()
+                  pinned: Collection[str] = (), straight_only: Collection[str] = (),
+                  tables: ClearingTables | None = None
                   ) -> tuple[HandPick, ...] | None:
     """The fewest picks, under the hand's footprint, after which ``object_id`` can be grasped.
 
@@ -156,6 +288,10 @@ def hand_clearing(scene: Scene, object_id: str, *,
         work around them.
     straight_only : collection of str
         Objects whose slide-and-pulls do not count (the arm was found not to reach them).
+    tables : ClearingTables, optional
+        Tables of a scene ``scene`` differs from only in where some objects stand, made for
+        the same arguments: the search reads them, computing only what the moves change
+        (the same picks as without).
 
     Returns
     -------
@@ -165,7 +301,11 @@ def hand_clearing(scene: Scene, object_id: str, *,
     """
     ids = [o.id for o in scene.objects]
     target = ids.index(object_id)
-    table = _table(scene, half_angle_deg, walls, hand, excluded or {}, straight_only)
+    if tables is not None and tables.same_search(half_angle_deg, walls, hand, excluded,
+                                                 straight_only):
+        table = tables.table(scene)
+    else:
+        table = _table(scene, half_angle_deg, walls, hand, excluded or {}, straight_only)
     start = np.ones(len(ids), dtype=bool)
     parent: dict[bytes, tuple[bytes, HandPick] | None] = {start.tobytes(): None}
     queue = deque([(start, 0)])

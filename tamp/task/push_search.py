@@ -27,14 +27,14 @@ import numpy as np
 from tamp.core.hand import HandModel
 from tamp.scene import Scene
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, cone_offsets, points_out
-from tamp.task.clearing import hand_clearing
+from tamp.task.clearing import ClearingTables, hand_clearing
 from tamp.task.hand import DISC
 from tamp.task.pull import Pull, PullOptions, candidate_pulls
 from tamp.task.push import Push, PushOptions, candidate_pushes
 from tamp.task.walls import leaves_between_walls
 
 __all__ = ["PushKey", "RoundOrder", "arm_follows", "is_refused", "push_key", "ranked_pushes",
-           "reach_lost", "reached_directions", "round_order"]
+           "reach_lost", "refused_directions", "round_order"]
 
 
 @dataclass(frozen=True)
@@ -116,25 +116,26 @@ def arm_follows(move: Push, scene: Scene, hand: HandModel) -> bool:
                              obj.radius).all())
 
 
-def reached_directions(scene: Scene, object_id: str, hand: HandModel) -> int:
-    """How many directions of the 1 deg grid over the arm's cone the reach model lets
-    ``object_id`` leave by where it stands, between the side walls (0 without a model)."""
+def refused_directions(scene: Scene, object_id: str, hand: HandModel) -> int:
+    """How many directions of the 1 deg grid over the arm's cone that leave between the side
+    walls the reach model refuses ``object_id`` where it stands (0 without a model)."""
     reach = hand.arm_reach
     if reach is None:
         return 0
     obj = scene.object(object_id)
     phis = bearing_to_base(obj.x, obj.y, scene.robot.base) + cone_offsets(SEARCH_CONE_DEG)
     keep = points_out(phis) & leaves_between_walls(scene, object_id, phis, DISC)
-    return int((keep & reach.reaches(obj.x, obj.y, phis, obj.radius)).sum())
+    return int((keep & ~reach.reaches(obj.x, obj.y, phis, obj.radius)).sum())
 
 
 def reach_lost(move: Push, before: Scene, after: Scene, hand: HandModel) -> int:
-    """The reached directions (:func:`reached_directions`) the moved objects lose by the move,
-    summed over them (gains count nothing): a move that leaves an object less reachable
-    scores worse."""
+    """The directions the reach model refuses the moved objects after the move beyond those
+    it refused before (:func:`refused_directions`), summed over them (gains count nothing):
+    a move that leaves an object less reachable scores worse. Directions the side walls
+    close are the walls' business, not the arm's, and do not count."""
     if hand.arm_reach is None:
         return 0
-    return sum(max(reached_directions(before, name, hand) - reached_directions(after, name, hand),
+    return sum(max(refused_directions(after, name, hand) - refused_directions(before, name, hand),
                    0) for name in move.pushed)
 
 
@@ -142,9 +143,9 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
                   options: PushOptions | None = None,
                   half_angle_deg: float = SEARCH_CONE_DEG,
                   skip: Collection[PushKey] = (), max_states: int = 3000,
-                  pair_budget: int = 600, objects: Collection[str] | None = None,
+                  pair_budget: int = 1200, objects: Collection[str] | None = None,
                   limit: int | None = None, max_picks: int = 12, pulls: bool = True,
-                  pull_options: PullOptions | None = None
+                  pull_options: PullOptions | None = None, incremental: bool = True
                   ) -> Iterator[tuple[Push, int]]:
     """Pushes that leave ``object_id`` an order of grasps, best first, with the order's length.
 
@@ -179,6 +180,10 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
     pulls : bool
         Offer pulls (:mod:`tamp.task.pull`) beside the pushes.
     pull_options : PullOptions, optional
+    incremental : bool
+        Score each move on the footprint search's table of ``scene`` with only the moved
+        objects computed again (:class:`~tamp.task.clearing.ClearingTables`; the same
+        answers, in about half the time); False computes each table whole.
 
     Yields
     ------
@@ -190,9 +195,13 @@ def ranked_pushes(scene: Scene, object_id: str, hand: HandModel, *,
         found = candidate_pushes(at, options, only)
         return found + candidate_pulls(at, pull_options, only) if pulls else found
 
+    # every scene scored differs from this one only where the moves put their objects
+    tables = (ClearingTables(scene, half_angle_deg=half_angle_deg, hand=hand) if incremental
+              else None)
+
     def picks_after(pushed: Scene, states: int) -> int | None:
         order = hand_clearing(pushed, object_id, half_angle_deg=half_angle_deg, hand=hand,
-                              max_states=states, max_picks=max_picks)
+                              max_states=states, max_picks=max_picks, tables=tables)
         return None if order is None else len(order)
 
     firsts = sorted((p for p in moves(scene, objects) if not is_refused(p, skip)),

@@ -23,10 +23,9 @@ The test, for the task layer's hand model (:mod:`tamp.task.hand`; lengths in met
   stop-short: the grasp's backoff was fixed at p0);
 - ``exit_phi`` lies in p1's own open window (cone and walls), kept :data:`EXIT_INSET` inside
   it, at the end nearest phi: the shortest turn, whose arc every longer one contains;
-- with a reach model (``hand.arm_reach``), the arm reaches the pull-out along ``exit_phi``
-  from p1, and the grasp along phi at p0 where the model has a sample there (it measures
-  straight pull-outs, so a direction the walls close usually has none: the 3D checks decide
-  it).
+- with a reach model (``hand.arm_reach``), the arm reaches the grasp along phi at p0 (the
+  model measures it alone where the walls close the straight pull-out) and the pull-out
+  along ``exit_phi`` from p1.
 
 Candidates lie on a grid: directions :data:`DIRECTION_STEP_DEG` apart over the part of the
 cone that the walls close, and slide distances :data:`DISTANCES`. Each candidate is blocked by
@@ -41,7 +40,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -98,12 +97,16 @@ class SlideTable:
         Slide lengths (m) and exit directions (world, rad).
     blocked : ndarray of bool, shape (K, N)
         ``blocked[k, j]``: object j blocks candidate k (the object itself never does).
+    thetas : ndarray, shape (K,)
+        The slide directions in the object's approach frame (rad), as the test used them
+        (:func:`blocked_by` tests other obstacles exactly as the table was made).
     """
 
     phis: np.ndarray
     distances: np.ndarray
     exits: np.ndarray
     blocked: np.ndarray
+    thetas: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def empty(self) -> bool:
@@ -149,6 +152,45 @@ class SlideLayout(Protocol):
     def slide_table(self, i: int) -> SlideTable: ...
 
 
+def blocked_by(tables: Sequence[SlideTable], hand: HandModel, centres: np.ndarray,
+               radii_of: np.ndarray, phi0s: np.ndarray, xy: np.ndarray, radii: np.ndarray
+               ) -> list[np.ndarray]:
+    """Which of the obstacles at ``xy`` (M, 2) of ``radii`` (M,) (m) block each candidate of
+    each table: table k is that of an object of radius ``radii_of[k]`` at ``centres[k]``
+    whose direction to the base is ``phi0s[k]`` (rad). One array (K_k, M) per table, element
+    for element what :func:`compute_tables` finds for obstacles standing there (the same
+    operations on the same values), in one vectorised sweep. The incremental clearing table
+    (:mod:`tamp.task.clearing`) tests only the objects a push moved."""
+    sizes = [t.phis.size for t in tables]
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=float)
+    if not sum(sizes) or not len(radii):
+        return [np.zeros((k, len(radii)), dtype=bool) for k in sizes]
+    owner = np.repeat(np.arange(len(tables)), sizes)
+    x0, y0 = np.asarray(centres, dtype=float)[owner].T
+    radius = np.asarray(radii_of, dtype=float)[owner][:, None]
+    phi0 = np.asarray(phi0s, dtype=float)[owner]
+    theta = np.concatenate([t.thetas for t in tables])
+    phi = np.concatenate([t.phis for t in tables])
+    s = np.concatenate([t.distances for t in tables])
+    exits = np.concatenate([t.exits for t in tables])
+    # at p0: the pair arrays' values (Layout.from_scene) for these obstacles
+    dx0 = xy[None, :, 0] - x0[:, None]
+    dy0 = xy[None, :, 1] - y0[:, None]
+    beta = wrap(np.arctan2(dy0, dx0) - phi0[:, None])
+    gamma0 = hand_half_angles(hand, radius, np.hypot(dx0, dy0), radii[None, :])
+    blocked = _angle_in(theta[:, None], beta, gamma0)
+    x1, y1 = x0 + s * np.cos(phi), y0 + s * np.sin(phi)
+    full_depth = replace(hand, stop_short=0.0)
+    dx = xy[None, :, 0] - x1[:, None]
+    dy = xy[None, :, 1] - y1[:, None]
+    gamma1 = hand_half_angles(full_depth, radius, np.hypot(dx, dy), radii[None, :])
+    turn = wrap(exits - phi)
+    blocked |= _angle_in(np.arctan2(dy, dx), (phi + 0.5 * turn)[:, None],
+                         gamma1 + 0.5 * np.abs(turn)[:, None])
+    return np.split(blocked, np.cumsum(sizes)[:-1])
+
+
 def _angle_in(theta: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Whether ``theta`` lies in the open circular interval ``centre +- half`` (rad)."""
     return np.abs(wrap(theta - centre)) < half
@@ -180,7 +222,8 @@ def free_slide(layout: SlideLayout, i: int, present: np.ndarray
 
 
 def _empty(n: int) -> SlideTable:
-    return SlideTable(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, n), dtype=bool))
+    return SlideTable(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, n), dtype=bool),
+                      np.zeros(0))
 
 
 def _candidates(layout: SlideLayout, i: int) -> tuple[np.ndarray, np.ndarray]:
@@ -252,8 +295,8 @@ def _build(layout: SlideLayout, objects: list[int]) -> list[SlideTable]:
     out = []
     for k in range(len(objects)):
         rows = owner == k
-        table = SlideTable(phi[rows], s[rows], exits[rows], blocked[rows])
-        for a in (table.phis, table.distances, table.exits, table.blocked):
+        table = SlideTable(phi[rows], s[rows], exits[rows], blocked[rows], theta[rows])
+        for a in (table.phis, table.distances, table.exits, table.blocked, table.thetas):
             a.flags.writeable = False
         out.append(table)
     return out
