@@ -76,6 +76,12 @@ def _check(scene: Scene, count: int, seed: int) -> int:
                                       hand)
             checkers.close()
             rows.append((bool(model.reaches(x, y, phi, r)), found is not None))
+            if rows[-1] == (True, False):  # a false reach: where, for the record
+                print(f"  false reach: ({x:.3f}, {y:.3f}) r {r:.4f} at "
+                      f"{math.degrees(phi) % 360:.1f} deg (theta {theta:+.1f}); "
+                      f"{min(x - r, scene.shelf.width - x - r) * 1e3:.0f} mm from a side "
+                      f"wall, {(scene.shelf.depth - y - r) * 1e3:.0f} mm from the back",
+                      flush=True)
     said = [ik for reach, ik in rows if reach]
     denied = [ik for reach, ik in rows if not reach]
     false_reach = said.count(False)

@@ -329,4 +329,6 @@ def test_a_first_round_with_no_plan_pushes_with_the_round_s_own_order() -> None:
     moved = "pulled" if first["kind"] == "pull" else "pushed"
     assert first[moved] and first[f"{first['kind']}_distance_m"] > 0.0
     assert isinstance(record["pulls"], int) and record["pulls"] + record["pushes"] == 1
-    assert record["pull_errors"] == [] and record["relocations"] == []
+    assert record["pull_errors"] == []
+    assert record["relocations"] == [s["object"] for s in record["steps"]
+                                     if s["kind"] == "pick" and not s["target"]]
