@@ -23,7 +23,7 @@ along rays through the footprint's boundary (sideways at a random depth, and fro
 random sideways offset), how far the neighbour can move inwards from the boundary before the
 3D checks find a hit (bisection to 0.25 mm).
 
-Run: ``python scripts/hand_footprint_check.py`` (4 radii x 2 directions, 400 placements with
+Run: ``python scripts/hand_footprint_check.py [--robot panda]`` (4 radii x 2 directions, 400 placements with
 and without the stop-short and 40 rays each: about 10 s). Lengths in the table include the
 3 mm margin; "half-width" is the strip's (the fingers', or the palm's where wider).
 """
@@ -37,13 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
-from tamp.motion.grasps import cartesian_waypoints, grasp_poses
+from tamp.motion.grasps import GraspOptions, cartesian_waypoints, grasp_poses
 from tamp.robots import get_robot
 from tamp.robots.hand import fitted_opening, hand_model
 from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn
-from tamp.sim.ik import solve_ik, solve_ik_path
+from tamp.executor.arm import MAX_JOINT_STEP
+from tamp.sim.ik import solve_grasp_ik, solve_ik_path
 from tamp.sim.world import World
 from tamp.task.hand import needed_backoff
 
@@ -58,9 +59,10 @@ def footprint_needs(model, scene: Scene, radius: float, a: float, b: float, r_n:
     """Stop-short (m) the footprint needs to clear a neighbour at grasp-frame (a, b); ``-inf``
     for none: the executor's own computation (:func:`tamp.task.hand.needed_backoff`) on the
     target and that neighbour alone."""
-    x = TARGET_XY[0] - a * math.cos(phi) + b * math.sin(phi)
-    y = TARGET_XY[1] - a * math.sin(phi) - b * math.cos(phi)
-    pair = replace(scene, objects=(SceneObject("t", *TARGET_XY, radius, 0.12),
+    t = scene.object("t")
+    x = t.x - a * math.cos(phi) + b * math.sin(phi)
+    y = t.y - a * math.sin(phi) - b * math.cos(phi)
+    pair = replace(scene, objects=(SceneObject("t", t.x, t.y, radius, 0.12),
                                    SceneObject("n", x, y, r_n, 0.12)))
     return float(needed_backoff(pair, "t", [phi], model)[0, 0])
 
@@ -80,8 +82,9 @@ class Rig:
     def hits(self, neighbour: str, a: float, b: float) -> bool:
         """Whether the 3D checks find the neighbour at grasp-frame (a, b) hit."""
         phi = self.phi
-        x = TARGET_XY[0] - a * math.cos(phi) + b * math.sin(phi)
-        y = TARGET_XY[1] - a * math.sin(phi) - b * math.cos(phi)
+        t = self.scene.object("t")
+        x = t.x - a * math.cos(phi) + b * math.sin(phi)
+        y = t.y - a * math.sin(phi) - b * math.cos(phi)
         w = self.world
         w.set_object_pose(neighbour, w.standing_pose(neighbour, x, y))
         try:
@@ -100,10 +103,12 @@ class Rig:
         self.world.close()
 
 
-def make_rig(radius: float, phi: float, seed: int = 0) -> Rig:
-    """Solve the arm for a lone object of ``radius`` pulled out along ``phi`` (rad)."""
-    base = load_scene(ROOT / "scenes" / "default.json")
-    objects = (SceneObject("t", *TARGET_XY, radius, 0.12),
+def make_rig(radius: float, phi: float, seed: int = 0, robot_name: str = "jaco6",
+             target_xy: tuple[float, float] = TARGET_XY) -> Rig:
+    """Solve robot ``robot_name`` for a lone object of ``radius`` at ``target_xy`` (m) pulled
+    out along ``phi`` (rad)."""
+    base = load_scene(ROOT / "scenes" / "default.json").with_robot(robot_name)
+    objects = (SceneObject("t", *target_xy, radius, 0.12),
                *(SceneObject(f"n{k}", *_PARKED[k], r, 0.12)
                  for k, r in enumerate(NEIGHBOUR_RADII)))
     scene = replace(base, objects=objects, target="t")
@@ -114,20 +119,25 @@ def make_rig(radius: float, phi: float, seed: int = 0) -> Rig:
                                ignore=(("hand", "t"),))
     closed = make_collision_fn(world, margin=DEFAULT_MARGIN,
                                fingers=robot.finger_positions("closed"), ignore=("t",))
-    poses = grasp_poses(TARGET_XY, radius, 0.12, phi)
-    rng = np.random.default_rng(seed)
-    start = solve_ik(world, poses.pre_grasp, rng=rng, checker=fitted)
-    if start is None:
-        raise RuntimeError(f"no IK for the pre-grasp at {math.degrees(phi):.0f} deg")
+    # the side grasp's frame is turned by the robot's own axes, as the executor's arm does
+    grasp = GraspOptions(hand_axis=robot.hand_axis_in_grasp_frame,
+                         cylinder_axis=robot.cylinder_axis_in_grasp_frame)
+    poses = grasp_poses(target_xy, radius, 0.12, phi, options=grasp)
+    # solved as the executor solves a grasp: the grasp first, from home
+    ik = solve_grasp_ik(world, poses, "t", approach_checker=fitted, grasp_checker=fitted,
+                        retreat_checker=None, rng=np.random.default_rng(seed))
     line = cartesian_waypoints(poses.pre_grasp, poses.grasp, step=0.005)
-    approach = solve_ik_path(world, line, start.q, fitted)
+    approach = None if ik is None else solve_ik_path(world, line, ik.pre_grasp.q, fitted,
+                                                     max_joint_step=MAX_JOINT_STEP)
     out = poses.grasp.copy()
     out[:3, 3] += 0.03 * np.array([math.cos(phi), math.sin(phi), 0.0])
     # the hand is what is compared: the held object (and its contact with the floor) is not
     retreat = None if approach is None else solve_ik_path(
-        world, cartesian_waypoints(poses.grasp, out, step=0.01), approach[-1], closed)
+        world, cartesian_waypoints(poses.grasp, out, step=0.01), approach[-1], closed,
+        max_joint_step=MAX_JOINT_STEP)
     if approach is None or retreat is None:
-        raise RuntimeError("no IK along the approach or the retreat")
+        raise RuntimeError(f"no IK along the approach and the retreat at "
+                           f"{math.degrees(phi):.0f} deg; try another --target")
     return Rig(world, fitted, closed, approach, retreat, phi, scene)
 
 
@@ -161,7 +171,8 @@ def slack(rig: Rig, model, radius: float, rays: int, rng: np.random.Generator
 
     Full-depth grasp. Sideways rays fix a depth ``a`` in front of the fingertips and move the
     neighbour in along ``b``; rays from behind fix ``b`` within the strip and move it along -a.
-    -1: the 3D checks already find a hit on the boundary (the footprint missed it).
+    -1: the 3D checks already find a hit on the boundary (the footprint missed it). A ray from
+    behind is skipped where the object's own far side lies beyond the fingers.
     """
     out = []
     for j in range(rays):
@@ -179,6 +190,10 @@ def slack(rig: Rig, model, radius: float, rays: int, rng: np.random.Generator
         else:
             b = rng.uniform(-0.8, 0.8) * float(closed_hw)
             boundary = max(reach, float(closed_reach)) + r_n
+            if boundary < math.hypot(radius + r_n, b):
+                # the fingers end short of the object's far side (the Panda's pads): there the
+                # object itself, not the footprint, keeps a neighbour off
+                continue
 
             def at(d: float, b=b, boundary=boundary) -> tuple[float, float]:
                 return boundary - d, b
@@ -207,8 +222,11 @@ def main() -> None:
     parser.add_argument("--placements", type=int, default=400)
     parser.add_argument("--rays", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--robot", default="jaco6", help="a registry name (tamp robots)")
+    parser.add_argument("--target", type=float, nargs=2, default=TARGET_XY,
+                        metavar=("X", "Y"), help="the lone object's centre (m)")
     args = parser.parse_args()
-    robot = get_robot()
+    robot = get_robot(args.robot)
     model = hand_model(robot)
     rng = np.random.default_rng(args.seed)
     print(f"clearance {model.clearance * 1e3:.1f} mm, stop-short up to "
@@ -223,7 +241,8 @@ def main() -> None:
         opening = fitted_opening(robot, radius)
         (reach, strip), (closed_reach, closed_hw) = model.rectangles(radius)
         for phi_deg in args.directions:
-            rig = make_rig(radius, math.radians(phi_deg), args.seed)
+            rig = make_rig(radius, math.radians(phi_deg), args.seed, args.robot,
+                           tuple(args.target))
             try:
                 full = compare(rig, model, radius, args.placements, False, rng)
                 short = compare(rig, model, radius, args.placements, True, rng)

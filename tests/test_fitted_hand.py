@@ -235,20 +235,29 @@ def test_the_hand_models_rows_are_never_narrower_or_shorter_than_the_hand_betwee
 
 
 @pytest.mark.parametrize("radius", [0.030, 0.0375])
-def test_the_footprint_never_calls_clear_what_the_3d_checks_find_hit(load_script,
-                                                                      radius: float) -> None:
+@pytest.mark.parametrize(("robot", "target_xy", "placements", "widest_slack"), [
+    (JACO, (0.30, 0.22), 30, 0.01),
+    # the Panda's palm is far wider than its fingers, so the strip is loose in front of them;
+    # its meshes are checked as pybullet grows them, 1 mm more than written (with that
+    # millimetre left out, 200 stop-short placements miss one at either radius)
+    (PANDA, (0.30, 0.15), 200, 0.06),
+], ids=["jaco6", "panda"])
+def test_the_footprint_never_calls_clear_what_the_3d_checks_find_hit(
+        load_script, radius: float, robot, target_xy, placements: int,
+        widest_slack: float) -> None:
     check = load_script("hand_footprint_check")
-    model = hand_model(JACO)
-    rig = check.make_rig(radius, math.radians(-90.0))
+    model = hand_model(robot)
+    rig = check.make_rig(radius, math.radians(-90.0), robot_name=robot.name,
+                         target_xy=target_xy)
     try:
         rng = np.random.default_rng(11)
         for stop_short in (False, True):
-            counts = check.compare(rig, model, radius, 30, stop_short, rng)
+            counts = check.compare(rig, model, radius, placements, stop_short, rng)
             assert counts["missed"] == 0, counts
             assert counts["both_hit"] > 0 and counts["both_clear"] > 0, counts
-        # from the footprint's boundary inwards the 3D checks find a hit within a centimetre
+        # from the footprint's boundary inwards the 3D checks find a hit soon
         slacks = check.slack(rig, model, radius, 6, rng)
-        assert min(slacks) >= 0.0 and max(slacks) < 0.01, slacks
+        assert min(slacks) >= 0.0 and max(slacks) < widest_slack, slacks
     finally:
         rig.close()
 

@@ -1,4 +1,4 @@
-"""Specification of the collision meshes grown by the margin (tamp.sim.grown_mesh).
+"""Specification of the collision meshes grown by the margin (tamp.robots.grown_mesh).
 
 The checker's copy of a robot with mesh links (the Panda) must contain each link's convex hull
 grown by the margin, or it calls valid what the true geometry puts closer than the margin.
@@ -18,7 +18,7 @@ import pytest
 from tamp.scenario import load_scene
 from tamp.scene import SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn, reference_colliding
-from tamp.sim.grown_mesh import grow_hull, growth_excess, read_obj_vertices
+from tamp.robots.grown_mesh import grow_hull, growth_excess, read_obj_vertices
 from tamp.sim.pybullet_backend import inflated_urdf
 from tamp.sim.world import World
 
@@ -91,3 +91,28 @@ def test_the_panda_checker_never_calls_valid_what_is_closer_than_the_margin():
                   if ok and reference_colliding(world, q)]
     assert 0.2 < np.mean(valid) < 0.9  # the sample holds both kinds
     assert unsafe == []
+
+
+def test_pybullet_checks_a_urdf_mesh_as_its_hull_grown_by_its_own_margin(tmp_path):
+    import pybullet
+    import trimesh
+
+    from tamp.robots.grown_mesh import PYBULLET_MESH_MARGIN
+
+    trimesh.creation.box((0.04, 0.04, 0.04)).export(tmp_path / "cube.obj")  # CUBE, faced
+    (tmp_path / "one.urdf").write_text(
+        '<robot name="one"><link name="base"><collision><geometry>'
+        '<mesh filename="cube.obj"/></geometry></collision></link></robot>')
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        cube = pybullet.loadURDF(str(tmp_path / "one.urdf"), physicsClientId=client)
+        rod = pybullet.createMultiBody(0, pybullet.createCollisionShape(
+            pybullet.GEOM_CYLINDER, radius=0.01, height=0.05, physicsClientId=client),
+            physicsClientId=client)
+        for gap in (0.004, 0.002, 0.0005):
+            pybullet.resetBasePositionAndOrientation(rod, [0.02 + 0.01 + gap, 0.0, 0.0],
+                                                     [0, 0, 0, 1], physicsClientId=client)
+            (point,) = pybullet.getClosestPoints(cube, rod, 0.01, physicsClientId=client)
+            assert point[8] == pytest.approx(gap - PYBULLET_MESH_MARGIN, abs=1e-5)
+    finally:
+        pybullet.disconnect(client)

@@ -24,8 +24,9 @@ kinematics in numpy, never from a constant:
    along the closing direction, ``reach`` beyond the axis along the hand axis, for the fingers
    and for the hand body behind them (the palm). Each shape is grown by the 3D checks' collision
    margin the way the pybullet backend grows it (radii by the margin, box sizes by twice the
-   margin), so the projected extent of the grown box is exact, corners included; a mesh (not
-   grown by the backend) gets the margin added to its extent.
+   margin), so the projected extent of the grown box is exact, corners included; a mesh is
+   grown as the backend writes its grown copy (:func:`tamp.robots.grown_mesh.grow_hull`),
+   plus the 1 mm pybullet adds to every mesh, so its extent is the checked shape's too.
 
 :func:`hand_model` turns the footprint at the fitted opening into the task layer's
 :class:`~tamp.core.hand.HandModel` (kind ``robot``), one row per object radius.
@@ -52,6 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 from tamp.core.grasp import MAX_BACKOFF
 from tamp.core.hand import HandKind, HandModel
 from tamp.robots.config import FingerFit, RobotConfig
+from tamp.robots.grown_mesh import PYBULLET_MESH_MARGIN, grow_hull, read_obj_vertices
 from tamp.robots.hand_cache import cached_hand
 
 __all__ = ["COLLISION_MARGIN", "FingerOpening", "HandFootprintAt", "HandGeometry",
@@ -147,9 +149,10 @@ class Shape:
                grow: float) -> float:
         """Largest ``direction . p`` over the shape grown by ``grow`` (m), in the grasp frame.
 
-        Exact for the grown primitives as the pybullet backend builds them (radii + grow,
-        box half extents and cylinder half-lengths + grow); a mesh is not grown by the backend,
-        and ``grow`` is added to its extent (conservative).
+        Exact for the grown shapes as the pybullet backend builds them: radii + grow, box half
+        extents and cylinder half-lengths + grow, and a mesh's hull grown by
+        :func:`~tamp.robots.grown_mesh.grow_hull` (which the backend writes for its meshes)
+        and by pybullet's own mesh margin (:data:`~tamp.robots.grown_mesh.PYBULLET_MESH_MARGIN`).
         """
         rotation, centre = grasp_from_shape[:3, :3], grasp_from_shape[:3, 3]
         local = rotation.T @ direction  # the direction in the shape frame
@@ -162,7 +165,8 @@ class Shape:
             return base + half_length * along + radius * math.sqrt(max(0.0, 1.0 - along ** 2))
         if self.kind == "sphere":
             return base + float(self.size[0]) + grow
-        return base + float(np.max(self.vertices @ local)) + grow
+        return (base + float(np.max(_grown(self.vertices, grow) @ local))
+                + PYBULLET_MESH_MARGIN)
 
     def closest_to_line(self, grasp_from_shape: NDArray[np.float64],
                         line_axis: NDArray[np.float64], start: NDArray[np.float64],
@@ -288,9 +292,20 @@ def _obj_vertices(folder: Path, filename: str) -> NDArray[np.float64]:
     path = Path(name) if Path(name).is_absolute() else folder / name
     if path.suffix.lower() != ".obj":
         raise ValueError(f"{path}: only Wavefront OBJ meshes are read")
-    rows = [line.split()[1:4] for line in path.read_text().splitlines()
-            if line.startswith("v ")]
-    return np.array(rows, dtype=float)
+    return read_obj_vertices(path)
+
+
+def _grown(vertices: NDArray[np.float64], grow: float) -> NDArray[np.float64]:
+    """The vertices of ``vertices``' hull grown by ``grow`` (m), as the checker's copy."""
+    return _grown_cached(vertices.tobytes(), vertices.shape, float(grow))
+
+
+@functools.lru_cache(maxsize=256)
+def _grown_cached(data: bytes, shape: tuple[int, ...], grow: float) -> NDArray[np.float64]:
+    vertices = np.frombuffer(data, dtype=np.float64).reshape(shape)
+    if grow <= 0.0:
+        return vertices
+    return grow_hull(vertices, grow)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@
 geometry, about 4 s for the JACO, and every command and episode process that plans for the
 robot hand needs it. Its inputs rarely change, so the result is kept in a file whose name is
 a digest of everything the fit reads: the robot config, the URDF's bytes, the fit's options,
-the source of the modules that compute it and the numpy version. A changed input is a new
+the source of the modules that compute it and the numpy and scipy versions. A changed input is a new
 file; the value read back is the computed one, float for float (JSON keeps every digit).
 
 The folder is ``$TAMP_CACHE_DIR``, else ``$XDG_CACHE_HOME/vfh-tamp``, else
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.metadata
 import json
 import logging
 import os
@@ -34,7 +35,8 @@ _log = logging.getLogger(__name__)
 #: The environment variable naming the cache folder (``off``: no cache).
 CACHE_ENV = "TAMP_CACHE_DIR"
 #: The modules whose code decides the fit: a change to any of them is a new cache file.
-_SOURCES = ("robots/hand.py", "robots/config.py", "robots/hand_cache.py", "core/hand.py")
+_SOURCES = ("robots/hand.py", "robots/config.py", "robots/hand_cache.py", "robots/grown_mesh.py",
+            "core/hand.py")
 _PACKAGE = Path(__file__).resolve().parents[1]
 
 
@@ -54,6 +56,8 @@ def _digest(inputs: Sequence[object], urdf: Path) -> str:
     for name in _SOURCES:
         h.update((_PACKAGE / name).read_bytes())
     h.update(np.__version__.encode())
+    # a mesh hand's grown hulls come from scipy's qhull
+    h.update(importlib.metadata.version("scipy").encode())
     return h.hexdigest()[:32]
 
 

@@ -22,8 +22,9 @@ true margin shell at its rims and corners (by at most 0.41 and 0.73 margin), so 
 cylinder and finger boxes are checked up to 1.2 and 2.2 mm conservatively there against
 obstacles, and up to twice that between two such robot parts.
 A collision mesh (pybullet checks it as its convex hull) is replaced by a hull that contains
-that hull grown by the margin (:mod:`tamp.sim.grown_mesh`): the Panda's links are checked up to
-1.4 mm conservatively at their sharpest edges.
+that hull grown by the margin (:mod:`tamp.robots.grown_mesh`): the Panda's links are checked up to
+1.4 mm conservatively at their sharpest edges, and 1 mm everywhere more, since pybullet grows
+every mesh by its own collision margin (:data:`~tamp.robots.grown_mesh.PYBULLET_MESH_MARGIN`).
 
 *Rigid*: the finger joints are part of the checked geometry and fixed for a checker's life, so
 the copy's URDF makes them fixed joints at the checker's finger positions (every other
@@ -72,7 +73,7 @@ from tamp.sim.collision_base import (
     PrivateClientChecker,
     collision_setup,
 )
-from tamp.sim.grown_mesh import growth_excess, write_grown_obj
+from tamp.robots.grown_mesh import growth_excess, write_grown_obj
 from tamp.sim.quiet import quiet_c_output
 from tamp.sim.world import World
 
@@ -153,7 +154,7 @@ def inflated_urdf(urdf_path: str | Path, inflate: float) -> Path:
     Radii grow by ``inflate``; cylinder lengths and box sizes by ``2 inflate`` (a capsule's
     length is its straight part and stays). A collision mesh, which pybullet checks as its
     convex hull, is replaced by a written hull that contains the hull grown by ``inflate``
-    (:mod:`tamp.sim.grown_mesh`; its ``scale`` is applied to the written vertices). Other mesh
+    (:mod:`tamp.robots.grown_mesh`; its ``scale`` is applied to the written vertices). Other mesh
     references are made absolute. Written once per process into a temporary folder.
     """
     source = Path(urdf_path).resolve()

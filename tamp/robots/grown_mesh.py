@@ -23,7 +23,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["grow_hull", "growth_excess", "read_obj_vertices", "write_grown_obj"]
+__all__ = ["PYBULLET_MESH_MARGIN", "grow_hull", "growth_excess", "read_obj_vertices",
+           "write_grown_obj"]
+
+#: pybullet checks a URDF's collision mesh as its hull grown all round by this much (m), its
+#: convex shapes' own collision margin: a cylinder's contact distance to a mesh cube is 1 mm
+#: less than the true gap (tests/test_grown_mesh.py). The checked shape is that much larger
+#: than the written hull, which any model of the checked shape must add
+#: (:mod:`tamp.robots.hand`).
+PYBULLET_MESH_MARGIN = 0.001
 
 #: Directions of the trimming planes. On the Panda's meshes grown by 3 mm, 50 of them keep the
 #: excess at most 1.41 mm (2.28 mm with none, 0.72 mm with 400). More planes mean more hull
@@ -122,7 +130,7 @@ def write_grown_obj(source: Path, target: Path, inflate: float,
         vertices = vertices * np.asarray(scale, dtype=float)
     grown = grow_hull(vertices, inflate)
     faces = ConvexHull(grown).simplices
-    lines = [f"# {source.name} grown by {inflate:.6g} m (tamp.sim.grown_mesh)"]
+    lines = [f"# {source.name} grown by {inflate:.6g} m (tamp.robots.grown_mesh)"]
     lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in grown.tolist()]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces.tolist()]
     target.write_text("\n".join(lines) + "\n")
