@@ -14,7 +14,7 @@ run inside :meth:`World.preserved` by their callers; they never touch the execut
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -146,6 +146,19 @@ class Arm:
         """Verified IK for a grasp-frame pose, seeded from ``q_start`` and home."""
         return solve_ik(self.world, world_from_grasp, seeds=(q_start, self.home), rng=self.rng,
                         checker=checker, held=held, options=self.settings.ik)
+
+    def other_branches(self, world_from_grasp: np.ndarray, checker: CollisionChecker | None,
+                       seeds: int) -> Iterator[np.ndarray]:
+        """Verified IK solutions for a grasp-frame pose, one for each of ``seeds`` random
+        seeds that leads to one (then the IK's own random restarts; the arm's generator):
+        other branches than :meth:`ik`'s, which starts from the arm's own configuration and
+        home. Lazy: a caller that stops early pays for no more."""
+        lower, upper = self.world.robot.lower_limits_array, self.world.robot.upper_limits_array
+        for _ in range(seeds):
+            found = solve_ik(self.world, world_from_grasp, seeds=(self.rng.uniform(lower, upper),),
+                             rng=self.rng, checker=checker, options=self.settings.ik)
+            if found is not None:
+                yield found.q
 
     def joint_motion(self, q_start: np.ndarray, q_goal: np.ndarray, checker: CollisionChecker,
                      held: HeldObject | None, inject_failure: bool = False) -> JointMotion:

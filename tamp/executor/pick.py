@@ -22,8 +22,10 @@ recovery policy's business (:mod:`tamp.executor.policy`).
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from tamp.core.grasp import GraspPoses, HeldObject
@@ -55,6 +57,14 @@ _log = logging.getLogger(__name__)
 
 #: Extra fingertip clearance from the back wall tried when the closed hand touches it (m).
 BACK_CLEARANCE_STEPS = (0.0, 0.012, 0.024)
+#: Random seeds tried for other IK branches of a pose (:meth:`Arm.other_branches`); on the
+#: Panda about half of them give a verified grasp.
+BRANCH_SEEDS = 8
+#: Other pre-grasp IK branches an approach tries when its first one cannot follow the straight
+#: line in and nothing is in the hand's way.
+OTHER_BRANCHES = 4
+#: Other grasp IK branches the target's pick tries when no way home is found from the first.
+DELIVERY_BRANCHES = 2
 
 
 @dataclass
@@ -90,7 +100,8 @@ def _take(left: int) -> tuple[int, bool]:
 
 def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start,
                    checkers: Checkers, hand: HandModel = PRESHAPED, slide: Slide | None = None,
-                   full_retreat: bool = False) -> tuple[GraspPoses, GraspIK | None]:
+                   full_retreat: bool = False, seeds: Sequence[np.ndarray] | None = None
+                   ) -> tuple[GraspPoses, GraspIK | None]:
     """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
 
     The grasp of a pick (:class:`PickPlanner`), also what ``scripts/reachability_map.py``
@@ -122,6 +133,8 @@ def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start
     full_retreat : bool
         Retreat straight the whole way out of the shelf, not only until ``obj`` has passed
         its neighbours (:func:`~tamp.motion.grasps.clear_travel`).
+    seeds : sequence of ndarray, optional
+        The grasp IK's first seeds (rad); default ``q_start``, then home.
 
     Returns
     -------
@@ -151,7 +164,8 @@ def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start
         ik = solve_grasp_ik(arm.world, poses, obj.id, approach_checker=checkers.free,
                             grasp_checker=checkers.touching,
                             retreat_checker=checkers.holding, rng=arm.rng,
-                            seeds=(q_start, arm.home), options=settings.ik)
+                            seeds=(q_start, arm.home) if seeds is None else seeds,
+                            options=settings.ik)
         if ik is None:
             return poses, None
         held = HeldObject(obj.id, poses.grasp_from_object)
@@ -262,6 +276,22 @@ class PickPlanner:
                            "the whole way out", obj.id, rest.detail)
                 picked = whole  # also what other sites start from, if these fail too
                 rest, site = self._rest(action, obj, whole, checkers)
+        if isinstance(rest, PlanFailure) and action.sites is None and action.slide is None:
+            # a contorted grasp branch can leave the target in a pocket with no way home
+            # that OMPL finds: other branches of the same grasp, retreating all the way out
+            branches = self.arm.other_branches(picked[1].grasp, checkers.touching,
+                                               BRANCH_SEEDS)
+            for q_seed in itertools.islice(branches, DELIVERY_BRANCHES):
+                other = self._pick(obj, action.phi, checkers, False, None, full_retreat=True,
+                                   seeds=(q_seed,))
+                if isinstance(other, PlanFailure):
+                    continue
+                again, _ = self._rest(action, obj, other, checkers)
+                if not isinstance(again, PlanFailure):
+                    _log.debug("%s: the delivery failed (%s); another grasp branch delivers",
+                               obj.id, rest.detail)
+                    picked, rest = other, again
+                    break
         if isinstance(rest, PlanFailure):
             if action.sites is not None and rest.stage == Stage.PLACEMENT:
                 self._kept = (same_pick, picked)
@@ -296,11 +326,12 @@ class PickPlanner:
 
     # ----------------------------------------------------------------- the grasp
     def _closable_grasp(self, obj: SceneObject, phi: float, q_start, checkers: Checkers,
-                        slide: Slide | None = None, full_retreat: bool = False
+                        slide: Slide | None = None, full_retreat: bool = False,
+                        seeds: Sequence[np.ndarray] | None = None
                         ) -> tuple[GraspPoses, GraspIK | None]:
         assert self._scene is not None, "observe() a scene before planning"
         return closable_grasp(self.arm, self._scene, obj, phi, q_start, checkers, self.hand,
-                              slide, full_retreat)
+                              slide, full_retreat, seeds)
 
     def _objects_in_the_way(self, poses: GraspPoses, object_id: str, q_start,
                             checkers: Checkers) -> tuple[str, ...]:
@@ -345,9 +376,11 @@ class PickPlanner:
 
     def _pick(self, obj: SceneObject, phi: float, checkers: Checkers,
               inject_planner_failure: bool, slide: Slide | None = None,
-              full_retreat: bool = False) -> tuple[Motions, GraspPoses] | PlanFailure:
+              full_retreat: bool = False, seeds: Sequence[np.ndarray] | None = None
+              ) -> tuple[Motions, GraspPoses] | PlanFailure:
         """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along phi
-        (or sliding along it, then out along ``slide.exit_phi``)."""
+        (or sliding along it, then out along ``slide.exit_phi``); ``seeds``: the grasp IK's
+        first seeds (default the arm's configuration, then home)."""
         arm, scene = self.arm, self._scene
         world = arm.world
         q_start = world.arm_q()
@@ -359,7 +392,8 @@ class PickPlanner:
                                f"{math.degrees(phi) % 360:.1f} deg would close on "
                                f"{', '.join(closing)}")
         with world.preserved():
-            poses, ik = self._closable_grasp(obj, phi, q_start, checkers, slide, full_retreat)
+            poses, ik = self._closable_grasp(obj, phi, q_start, checkers, slide, full_retreat,
+                                             seeds)
             held = HeldObject(obj.id, poses.grasp_from_object)
             if ik is None:
                 blocking = self._objects_in_the_way(poses, obj.id, q_start, checkers)
@@ -371,10 +405,23 @@ class PickPlanner:
                                                      f"{math.degrees(phi) % 360:.1f} deg")
             approach = arm.line(poses.pre_grasp, poses.grasp, ik.pre_grasp.q,
                                 checkers.touching, detour=False)
+            q_pre = ik.pre_grasp.q
             if approach is None:
                 line = cartesian_waypoints(poses.pre_grasp, poses.grasp, CARTESIAN_STEP)
                 blocking = tuple(b for b in arm.hits_on_line(line, ik.pre_grasp.q,
                                                              checkers.touching) if b != obj.id)
+                # with nothing in the hand's way, the pre-grasp's IK branch may have run into
+                # a joint limit or the shelf part-way in (the Panda's redundant elbow): other
+                # branches can follow the whole line
+                branches = () if blocking else arm.other_branches(
+                    poses.pre_grasp, checkers.free, BRANCH_SEEDS)
+                for q_other in itertools.islice(branches, OTHER_BRANCHES):
+                    approach = arm.line(poses.pre_grasp, poses.grasp, q_other,
+                                        checkers.touching, detour=False)
+                    if approach is not None:
+                        q_pre = q_other
+                        break
+            if approach is None:
                 return PlanFailure(Stage.APPROACH, obj.id,
                                    f"the straight approach to {obj.id} is blocked"
                                    + (f" by {', '.join(blocking)}" if blocking else ""),
@@ -391,7 +438,7 @@ class PickPlanner:
                                                 " deg)")
                 return PlanFailure(Stage.CARTESIAN, obj.id,
                                    f"no smooth retreat for {obj.id}{how}")
-            query = arm.joint_motion(q_start, ik.pre_grasp.q, checkers.free, None,
+            query = arm.joint_motion(q_start, q_pre, checkers.free, None,
                                      inject_failure=inject_planner_failure)
             transit = query.result
             if not transit.success:
