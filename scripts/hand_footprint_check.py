@@ -23,9 +23,10 @@ along rays through the footprint's boundary (sideways at a random depth, and fro
 random sideways offset), how far the neighbour can move inwards from the boundary before the
 3D checks find a hit (bisection to 0.25 mm).
 
-Run: ``python scripts/hand_footprint_check.py [--robot panda]`` (4 radii x 2 directions, 400 placements with
-and without the stop-short and 40 rays each: about 10 s). Lengths in the table include the
-3 mm margin; "half-width" is the strip's (the fingers', or the palm's where wider).
+Run: ``python scripts/hand_footprint_check.py [--robot panda --target 0.30 0.15]`` (4 radii x
+2 directions, 400 placements with and without the stop-short and 40 rays each: about 10 s).
+Lengths in the table include the 3 mm margin; "half-width" is the strip's (the fingers', or
+the palm's where wider).
 """
 
 from __future__ import annotations
@@ -37,13 +38,13 @@ from pathlib import Path
 
 import numpy as np
 
+from tamp.executor.arm import MAX_JOINT_STEP
 from tamp.motion.grasps import GraspOptions, cartesian_waypoints, grasp_poses
 from tamp.robots import get_robot
 from tamp.robots.hand import fitted_opening, hand_model
 from tamp.scenario import load_scene
 from tamp.scene import Scene, SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn
-from tamp.executor.arm import MAX_JOINT_STEP
 from tamp.sim.ik import solve_grasp_ik, solve_ik_path
 from tamp.sim.world import World
 from tamp.task.hand import needed_backoff

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tamp.robots.grown_mesh import grow_hull, growth_excess, read_obj_vertices
 from tamp.scenario import load_scene
 from tamp.scene import SceneObject
 from tamp.sim.collision import DEFAULT_MARGIN, make_collision_fn, reference_colliding
-from tamp.robots.grown_mesh import grow_hull, growth_excess, read_obj_vertices
 from tamp.sim.pybullet_backend import inflated_urdf
 from tamp.sim.world import World
 

@@ -90,7 +90,8 @@ def test_a_delivery_that_fails_from_the_short_retreat_is_planned_again_from_the_
     assert labels == ["transit", "approach", "lift", "retreat", "transfer"]
 
 
-def test_a_pick_whose_delivery_fails_from_both_retreats_reports_the_failure(monkeypatch):
+def test_a_pick_whose_delivery_fails_from_both_retreats_and_other_branches_reports_it(
+        monkeypatch):
     import tamp.executor.pick as pick_module
 
     scene = Scene(target="t", objects=(SceneObject("t", 0.30, 0.25, 0.034),
@@ -111,4 +112,84 @@ def test_a_pick_whose_delivery_fails_from_both_retreats_reports_the_failure(monk
         picker.close()
     assert isinstance(found, PlanFailure)
     assert found.stage == Stage.TRANSFER and "injected" in found.detail
-    assert len(calls) == 2
+    # the short retreat, the whole one, then other IK branches of the grasp
+    assert len(calls) == 2 + pick_module.DELIVERY_BRANCHES
+    assert not np.allclose(calls[2], calls[1])  # another branch ends elsewhere
+
+
+def test_a_target_with_no_way_home_from_its_first_grasp_branch_is_delivered_from_another(
+        monkeypatch):
+    import tamp.executor.pick as pick_module
+
+    scene = Scene(target="t", objects=(SceneObject("t", 0.30, 0.25, 0.034),
+                                       SceneObject("n", 0.41, 0.27, 0.034)),
+                  name="no-delivery").validated()
+    real, calls = pick_module.plan_delivery, []
+
+    def twice_not(arm, held, q_start, checkers):
+        calls.append(q_start)
+        if len(calls) <= 2:  # neither retreat of the first branch gets home
+            return PlanFailure(Stage.TRANSFER, held.object_id, "transfer: timeout (injected)")
+        return real(arm, held, q_start, checkers)
+
+    monkeypatch.setattr(pick_module, "plan_delivery", twice_not)
+    with World.build(scene) as planning:
+        planning.set_fingers("preshape")
+        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
+        picker.observe(scene)
+        found = picker.plan(PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
+        picker.close()
+    assert not isinstance(found, PlanFailure), found
+    assert len(calls) == 3
+    assert [s.label for s in found.segments if s.kind == SegmentKind.MOVE][-1] == "transfer"
+
+
+def _lose_the_first_approach(monkeypatch, hits: tuple[str, ...]) -> list[np.ndarray]:
+    """Make the first straight approach fail as if its IK branch ran out of reach part-way in,
+    with ``hits`` as what the hand meets on the line; returns the approaches' start
+    configurations."""
+    starts: list[np.ndarray] = []
+    real_line = Arm.line
+
+    def line(self, start, end, q_start, checker, held=None, **kwargs):
+        if kwargs.get("detour") is False and held is None and not starts:
+            starts.append(np.asarray(q_start))
+            return None
+        if kwargs.get("detour") is False and held is None:
+            starts.append(np.asarray(q_start))
+        return real_line(self, start, end, q_start, checker, held, **kwargs)
+
+    monkeypatch.setattr(Arm, "line", line)
+    monkeypatch.setattr(Arm, "hits_on_line", lambda self, poses, q, checker: hits)
+    return starts
+
+
+def _pick_target_alone() -> ActionPlan | PlanFailure:
+    # the Panda: its redundant elbow gives branches that follow the same line
+    scene = Scene(target="t", objects=(SceneObject("t", 0.30, 0.15, 0.034),),
+                  name="alone").validated().with_robot("panda")
+    with World.build(scene) as planning:
+        planning.set_fingers("preshape")
+        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
+        picker.observe(scene)
+        found = picker.plan(PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
+        picker.close()
+    return found
+
+
+def test_an_approach_whose_ik_branch_runs_out_part_way_in_comes_in_on_another(monkeypatch):
+    starts = _lose_the_first_approach(monkeypatch, hits=())
+    found = _pick_target_alone()
+    assert not isinstance(found, PlanFailure), found
+    assert len(starts) >= 2 and not np.allclose(starts[0], starts[1])
+    transit = next(s for s in found.segments if s.label == "transit")
+    # the transit goes to the branch the approach came in on
+    np.testing.assert_allclose(transit.trajectory.positions[-1], starts[-1], atol=1e-9)
+
+
+def test_an_approach_with_a_neighbour_in_the_hands_way_tries_no_other_branch(monkeypatch):
+    starts = _lose_the_first_approach(monkeypatch, hits=("n",))
+    found = _pick_target_alone()
+    assert isinstance(found, PlanFailure)
+    assert found.stage == Stage.APPROACH and found.blocking == ("n",)
+    assert len(starts) == 1

@@ -148,15 +148,18 @@ class Arm:
                         checker=checker, held=held, options=self.settings.ik)
 
     def other_branches(self, world_from_grasp: np.ndarray, checker: CollisionChecker | None,
-                       seeds: int) -> Iterator[np.ndarray]:
+                       seeds: int, *, restarts: bool = True) -> Iterator[np.ndarray]:
         """Verified IK solutions for a grasp-frame pose, one for each of ``seeds`` random
-        seeds that leads to one (then the IK's own random restarts; the arm's generator):
-        other branches than :meth:`ik`'s, which starts from the arm's own configuration and
-        home. Lazy: a caller that stops early pays for no more."""
+        seeds (the arm's generator) that leads to one: other branches than :meth:`ik`'s,
+        which starts from the arm's own configuration and home. ``restarts``: a seed that
+        does not converge is followed by the IK's own random restarts (the Panda's grasps
+        need them: a lone seed rarely converges); without, it yields nothing. Lazy: a caller
+        that stops early pays for no more."""
         lower, upper = self.world.robot.lower_limits_array, self.world.robot.upper_limits_array
         for _ in range(seeds):
             found = solve_ik(self.world, world_from_grasp, seeds=(self.rng.uniform(lower, upper),),
-                             rng=self.rng, checker=checker, options=self.settings.ik)
+                             rng=self.rng if restarts else None, checker=checker,
+                             options=self.settings.ik)
             if found is not None:
                 yield found.q
 

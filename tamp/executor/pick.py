@@ -28,6 +28,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from tamp.core.grasp import GraspPoses, HeldObject
 from tamp.core.hand import HandKind, HandModel
 from tamp.core.segment import Segment, SegmentKind
@@ -100,7 +102,7 @@ def _take(left: int) -> tuple[int, bool]:
 
 def closable_grasp(arm: Arm, scene: Scene, obj: SceneObject, phi: float, q_start,
                    checkers: Checkers, hand: HandModel = PRESHAPED, slide: Slide | None = None,
-                   full_retreat: bool = False, seeds: Sequence[np.ndarray] | None = None
+                   full_retreat: bool = False, seeds: Sequence[np.ndarray] | None = None,
                    ) -> tuple[GraspPoses, GraspIK | None]:
     """Grasp poses and IK whose grasp stays valid once the fingers close on the object.
 

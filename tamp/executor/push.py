@@ -27,6 +27,7 @@ physics, in ``--kinematic`` mode too (:attr:`~tamp.core.segment.Segment.contact`
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -49,7 +50,6 @@ from tamp.robots.hand import pusher_sizes
 from tamp.scene import Scene
 from tamp.sim.collision import make_collision_fn
 from tamp.sim.control import Controller, ControlOptions
-from tamp.sim.ik import solve_ik
 from tamp.sim.interpreter import SegmentInterpreter
 
 __all__ = ["CONTACT_GAP", "HAND_ABOVE", "PUSH_SPEED", "TIP_HEIGHT", "ContactPlanner",
@@ -147,15 +147,15 @@ class ContactPlanner:
                     along = action.phi_deg if noun == "pull" else (action.phi_deg + 180) % 360
                     return PlanFailure(Stage.CARTESIAN, name, f"no straight {noun} of {name} "
                                        f"along {along:.1f} deg")
-                ik, lines = found
-                transit = arm.joint_motion(q_start, ik.q, free, None).result
+                q_pre, lines = found
+                transit = arm.joint_motion(q_start, q_pre, free, None).result
                 if not transit.success:
                     return planner_failure(Stage.TRANSIT, name, f"transit to {noun} {name}",
                                            transit.reason)
             contact_moves = tuple(Segment(SegmentKind.MOVE, label, line[0], contact=True)
                                   for label, line in zip(labels, lines, strict=True))
             with world.preserved():
-                rollout = self._roll_out(action, ik.q, fingers, contact_moves)
+                rollout = self._roll_out(action, q_pre, fingers, contact_moves)
                 refused = self._refusal(rollout)
                 if refused is not None:
                     return PlanFailure(Stage.ROLLOUT, name, f"the {noun} of {name} "
@@ -179,7 +179,7 @@ class ContactPlanner:
 
     def _lines(self, poses: tuple[np.ndarray, ...], q_start: np.ndarray, free, contact,
                branches: int):
-        """The IK of ``poses[0]`` and the straight lines through the rest on one arm branch
+        """The IK of ``poses[0]`` (rad) and the straight lines through the rest on one arm branch
         (the second line at :data:`PUSH_SPEED`), or the stage that failed (``IK``: no IK from
         any seed; ``CARTESIAN``: a line failed on every branch).
 
@@ -188,23 +188,12 @@ class ContactPlanner:
         restarts), and where that branch's lines fail, from up to ``branches`` - 1 random
         seeds more, each a branch of its own; the first whose lines all hold is kept."""
         arm = self.arm
-        robot = arm.world.robot
-
-        def solutions():
-            yield arm.ik(poses[0], q_start, free)
-            for _ in range(branches - 1):  # drawn only when needed
-                seed = arm.rng.uniform(robot.lower_limits_array, robot.upper_limits_array)
-                yield solve_ik(arm.world, poses[0], seeds=(seed,), checker=free,
-                               options=arm.settings.ik)
-
-        failed = Stage.IK
-        for k, ik in enumerate(solutions()):
-            if ik is None:
-                if k == 0:
-                    return failed  # no IK from any seed: no branch to try
-                continue
-            failed = Stage.CARTESIAN
-            q, lines = ik.q, []
+        first = arm.ik(poses[0], q_start, free)
+        if first is None:
+            return Stage.IK  # no IK from any seed: no branch to try
+        others = arm.other_branches(poses[0], free, branches - 1, restarts=False)
+        for q_first in itertools.chain((first.q,), others):  # others drawn only when needed
+            q, lines = q_first, []
             for j, (a, b) in enumerate(zip(poses[:-1], poses[1:], strict=True)):
                 line = arm.line(a, b, q, contact, detour=False,
                                 **({"speed": PUSH_SPEED} if j == 1 else {}))
@@ -213,8 +202,8 @@ class ContactPlanner:
                 lines.append(line)
                 q = line[1]
             else:
-                return ik, tuple(lines)
-        return failed
+                return q_first, tuple(lines)
+        return Stage.CARTESIAN
 
     def _roll_out(self, action: PushAction | PullAction, q_pre: np.ndarray,
                   fingers: tuple[float, ...], moves: tuple[Segment, ...]) -> PushRollout:

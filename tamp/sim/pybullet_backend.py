@@ -67,13 +67,13 @@ from numpy.typing import ArrayLike, NDArray
 from tamp.core.contact import Contact
 from tamp.core.grasp import HeldObject
 from tamp.core.pose import matrix_to_quaternion, pose_matrix
+from tamp.robots.grown_mesh import growth_excess, write_grown_obj
 from tamp.sim.collision_base import (
     HAND,
     CollisionSetup,
     PrivateClientChecker,
     collision_setup,
 )
-from tamp.robots.grown_mesh import growth_excess, write_grown_obj
 from tamp.sim.quiet import quiet_c_output
 from tamp.sim.world import World
 
