@@ -292,3 +292,33 @@ def test_rigid_urdf_fixes_revolute_and_prismatic_joints_where_they_were():
             for link in w.link_index:
                 np.testing.assert_allclose(checker.link_pose(q, link), w.link_pose(link),
                                            atol=2e-6)
+
+
+def test_a_held_object_is_checked_where_the_hand_holds_it_at_any_configuration():
+    # a grasp turned about every axis and off the frame's origin, so a wrong composition of
+    # the hand's pose with it would put the held cylinder elsewhere
+    turn = np.array([[0.0, -1.0, 0.0], [0.6, 0.0, -0.8], [0.8, 0.0, 0.6]])
+    grasp_from_object = np.eye(4)
+    grasp_from_object[:3, :3] = turn
+    grasp_from_object[:3, 3] = (0.01, -0.02, 0.03)
+    scene = generate(GeneratorOptions(n=10), 2)
+    held = HeldObject(scene.objects[0].id, grasp_from_object)
+    with World.build(scene) as w, make_collision_fn(w) as checker:
+        rng = np.random.default_rng(5)
+        samples = rng.uniform(w.robot.lower_limits_array, w.robot.upper_limits_array,
+                              size=(300, w.robot.dof))
+        seen = 0
+        for q in samples:
+            truth = reference_distances(w, q, horizon=0.02, held=held)
+            found = checker.colliding(q, held=held)
+            for pair, d in truth.items():
+                if held.object_id not in pair or set(pair) == {held.object_id, "hand"}:
+                    continue
+                seen += d < DEFAULT_MARGIN
+                if d < DEFAULT_MARGIN - MISS_TOLERANCE:
+                    assert pair in found, (pair, d, q.tolist())
+            for pair in found:
+                if held.object_id in pair and "hand" not in pair:
+                    assert truth.get(pair, math.inf) < DEFAULT_MARGIN + CONSERVATIVE_BAND[
+                        "pybullet", False], (pair, truth.get(pair), q.tolist())
+        assert seen > 20  # the held object met things often enough to tell

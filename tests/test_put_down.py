@@ -193,3 +193,38 @@ def test_an_approach_with_a_neighbour_in_the_hands_way_tries_no_other_branch(mon
     assert isinstance(found, PlanFailure)
     assert found.stage == Stage.APPROACH and found.blocking == ("n",)
     assert len(starts) == 1
+
+
+def test_a_site_whose_transfer_times_out_gets_the_bigger_budget_only_after_every_other_site(
+        monkeypatch):
+    import tamp.executor.pick as pick_module
+    from tamp.executor.actions import planner_failure
+
+    far, unreachable, near = (PutDownSite(0.9, -0.4, 0.0), PutDownSite(0.9, -0.3, 0.0),
+                              PutDownSite(0.9, -0.2, 0.0))
+    calls = []
+
+    def put_down(arm, obj, held, site, q_start, checkers, scene=None, retry=True):
+        calls.append((site, retry))
+        if site == unreachable:
+            return PlanFailure(Stage.IK, obj.id, "no verified IK (injected)")
+        if site == far and not retry:
+            return planner_failure(Stage.TRANSFER, obj.id, "transfer (injected)", "timeout")
+        return PlanFailure(Stage.CARTESIAN, obj.id, "no smooth lowering (injected)")
+
+    monkeypatch.setattr(pick_module, "plan_put_down", put_down)
+    scene = Scene(target="t", objects=(SceneObject("o1", 0.30, 0.20, 0.034),
+                                       SceneObject("t", 0.45, 0.35, 0.034)),
+                  name="sites").validated()
+    with World.build(scene) as planning:
+        planning.set_fingers("preshape")
+        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
+        picker.observe(scene)
+        found = picker.plan(PickAction(Decision("o1", 270.0, 0.0), -math.pi / 2,
+                                       (far, unreachable, near)))
+        picker.close()
+    assert isinstance(found, PlanFailure) and found.stage == Stage.PLACEMENT
+    # every site once without the retry; then the one OMPL timed out on, with it (and all
+    # that again from the whole way out, the short retreat's put-downs having failed)
+    once = [(far, False), (unreachable, False), (near, False), (far, True)]
+    assert calls == once * 2

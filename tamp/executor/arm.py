@@ -164,8 +164,10 @@ class Arm:
                 yield found.q
 
     def joint_motion(self, q_start: np.ndarray, q_goal: np.ndarray, checker: CollisionChecker,
-                     held: HeldObject | None, inject_failure: bool = False) -> JointMotion:
-        """OMPL query through the adapter; retried once with a bigger budget on failure.
+                     held: HeldObject | None, inject_failure: bool = False,
+                     retry: bool = True) -> JointMotion:
+        """OMPL query through the adapter; retried once with a bigger budget on failure
+        (``retry``; without it the first attempt's answer stands).
 
         ``inject_failure`` replaces the first attempt's answer by a timeout (a recovery drill).
         """
@@ -181,7 +183,8 @@ class Arm:
                                  detail="injected failure")
         else:
             first = plan_motion(q_start, q_goal, is_valid, lower, upper, settings.motion)
-        if first.success or first.reason in ("start_invalid", "goal_invalid", "bad_input"):
+        if first.success or not retry or first.reason in ("start_invalid", "goal_invalid",
+                                                           "bad_input"):
             return JointMotion(first)
         retry = plan_motion(q_start, q_goal, is_valid, lower, upper,
                             _scaled(settings.motion, settings.budget_growth))

@@ -314,13 +314,24 @@ class PickPlanner:
         held = HeldObject(obj.id, poses.grasp_from_object)
         if action.sites is None:
             return plan_delivery(self.arm, held, pick.q_end, checkers), None
-        last = None
+        last, timed_out = None, []
+        # every site with the first budget, then those whose transfer OMPL did not find with
+        # the bigger one: a far slot the arm barely reaches costs a whole retry budget,
+        # spent only once no nearer site took the object
         for candidate in action.sites:
+            result = plan_put_down(self.arm, obj, held, candidate, pick.q_end, checkers,
+                                   self._scene, retry=False)
+            if not isinstance(result, PlanFailure):
+                return result, candidate
+            _log.debug("put-down of %s at %s failed: %s", obj.id, candidate, result.detail)
+            last = result
+            if result.stage == Stage.TRANSFER and result.motion_reason == "timeout":
+                timed_out.append(candidate)
+        for candidate in timed_out:
             result = plan_put_down(self.arm, obj, held, candidate, pick.q_end, checkers,
                                    self._scene)
             if not isinstance(result, PlanFailure):
                 return result, candidate
-            _log.debug("put-down of %s at %s failed: %s", obj.id, candidate, result.detail)
             last = result
         detail = f" (last: {last.detail})" if last is not None else ""
         return PlanFailure(Stage.PLACEMENT, obj.id, f"no staging slot or free spot inside the "

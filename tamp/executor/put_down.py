@@ -50,12 +50,14 @@ def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Che
 
 
 def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSite,
-                  q_start: np.ndarray, checkers: Checkers, scene: Scene | None = None
-                  ) -> Motions | PlanFailure:
+                  q_start: np.ndarray, checkers: Checkers, scene: Scene | None = None,
+                  retry: bool = True) -> Motions | PlanFailure:
     """Carry the held obstacle to ``site``, put it down, withdraw and go home.
 
     ``scene`` is the observed scene whose objects (``obj`` apart) are the in-shelf spot's
     neighbours, which the straight carry passes; default the planning world's as it stands.
+    ``retry``: a transfer OMPL does not find is searched again with the bigger budget
+    (:meth:`Arm.joint_motion`).
     """
     world, settings = arm.world, arm.settings
     floor_z = 0.0 if site.in_shelf else world.staging.top_z
@@ -94,7 +96,8 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
         lower = arm.line(above, place, q_above, checkers.lifting, held)
         if lower is None:
             return PlanFailure(Stage.CARTESIAN, obj.id, f"no smooth lowering onto {where}")
-        transfer_query = arm.joint_motion(q_start, entry_ik.q, checkers.holding, held)
+        transfer_query = arm.joint_motion(q_start, entry_ik.q, checkers.holding, held,
+                                          retry=retry)
         transfer = transfer_query.result
         if not transfer.success:
             return planner_failure(Stage.TRANSFER, obj.id, f"transfer of {obj.id}", transfer.reason)

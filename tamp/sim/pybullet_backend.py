@@ -497,6 +497,7 @@ class PybulletChecker(PrivateClientChecker):
         grasp = world.link_index[world.robot.grasp_frame_link]
         self._grasp_link = plan.link_of[grasp]
         self._grasp_offset = plan.offset[grasp]
+        self._link_from_held: dict[HeldObject, tuple[list[float], tuple[float, ...]]] = {}
         #: copy link -> part name
         self._part: dict[int, str] = {}
         for k, part in setup.part_of_link.items():
@@ -613,11 +614,23 @@ class PybulletChecker(PrivateClientChecker):
         if held is None:
             return None
         proxy = self._proxies[held.object_id]
-        world_from_object = self._copy_link_pose(self._grasp_link,
-                                                 self._grasp_offset) @ held.matrix
-        p.resetBasePositionAndOrientation(proxy, world_from_object[:3, 3].tolist(),
-                                          matrix_to_quaternion(world_from_object[:3, :3]),
-                                          physicsClientId=cid)
+        if self._grasp_link < 0:
+            world_from_object = self._copy_link_pose(self._grasp_link,
+                                                     self._grasp_offset) @ held.matrix
+            position = world_from_object[:3, 3].tolist()
+            orientation = matrix_to_quaternion(world_from_object[:3, :3])
+        else:
+            # composed by pybullet from the link's state and a transform kept per grasp: the
+            # matrices this replaced cost half of every check with an object in the hand
+            link_from_object = self._link_from_held.get(held)
+            if link_from_object is None:
+                m = self._grasp_offset @ held.matrix
+                link_from_object = (m[:3, 3].tolist(), matrix_to_quaternion(m[:3, :3]))
+                self._link_from_held[held] = link_from_object
+            state = p.getLinkState(self.robot, self._grasp_link, computeForwardKinematics=True,
+                                   physicsClientId=cid)
+            position, orientation = p.multiplyTransforms(state[4], state[5], *link_from_object)
+        p.resetBasePositionAndOrientation(proxy, position, orientation, physicsClientId=cid)
         return proxy
 
     def _set_arm(self, q: ArrayLike) -> None:
