@@ -18,6 +18,16 @@ from tamp.task.placement import Place, PutDownSite
 from tamp.task.plan import Decision
 
 
+def _plan(scene: Scene, action: PickAction) -> ActionPlan | PlanFailure:
+    """Plan one pick action in a fresh planning world of ``scene`` (the hand preshaped)."""
+    with World.build(scene) as planning:
+        planning.set_fingers("preshape")
+        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
+        picker.observe(scene)
+        found = picker.plan(action)
+        picker.close()
+    return found
+
 def test_an_in_shelf_put_down_plans_with_its_carry_starting_inside_the_shelf() -> None:
     # o1 is picked from the front and put down at a spot with a neighbour beside it: the
     # carry in runs the spot's retreat backwards, from where the held object has passed the
@@ -104,12 +114,7 @@ def test_a_pick_whose_delivery_fails_from_both_retreats_and_other_branches_repor
         return PlanFailure(Stage.TRANSFER, held.object_id, "transfer: timeout (injected)")
 
     monkeypatch.setattr(pick_module, "plan_delivery", never)
-    with World.build(scene) as planning:
-        planning.set_fingers("preshape")
-        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
-        picker.observe(scene)
-        found = picker.plan(PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
-        picker.close()
+    found = _plan(scene, PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
     assert isinstance(found, PlanFailure)
     assert found.stage == Stage.TRANSFER and "injected" in found.detail
     # the short retreat, the whole one, then other IK branches of the grasp
@@ -133,12 +138,7 @@ def test_a_target_with_no_way_home_from_its_first_grasp_branch_is_delivered_from
         return real(arm, held, q_start, checkers)
 
     monkeypatch.setattr(pick_module, "plan_delivery", twice_not)
-    with World.build(scene) as planning:
-        planning.set_fingers("preshape")
-        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
-        picker.observe(scene)
-        found = picker.plan(PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
-        picker.close()
+    found = _plan(scene, PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
     assert not isinstance(found, PlanFailure), found
     assert len(calls) == 3
     assert [s.label for s in found.segments if s.kind == SegmentKind.MOVE][-1] == "transfer"
@@ -168,13 +168,7 @@ def _pick_target_alone() -> ActionPlan | PlanFailure:
     # the Panda: its redundant elbow gives branches that follow the same line
     scene = Scene(target="t", objects=(SceneObject("t", 0.30, 0.15, 0.034),),
                   name="alone").validated().with_robot("panda")
-    with World.build(scene) as planning:
-        planning.set_fingers("preshape")
-        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
-        picker.observe(scene)
-        found = picker.plan(PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
-        picker.close()
-    return found
+    return _plan(scene, PickAction(Decision("t", 270.0, 0.0), -math.pi / 2, None))
 
 
 def test_an_approach_whose_ik_branch_runs_out_part_way_in_comes_in_on_another(monkeypatch):
@@ -216,13 +210,8 @@ def test_a_site_whose_transfer_times_out_gets_the_bigger_budget_only_after_every
     scene = Scene(target="t", objects=(SceneObject("o1", 0.30, 0.20, 0.034),
                                        SceneObject("t", 0.45, 0.35, 0.034)),
                   name="sites").validated()
-    with World.build(scene) as planning:
-        planning.set_fingers("preshape")
-        picker = PickPlanner(Arm(planning, MotionSettings(), np.random.default_rng(0)))
-        picker.observe(scene)
-        found = picker.plan(PickAction(Decision("o1", 270.0, 0.0), -math.pi / 2,
-                                       (far, unreachable, near)))
-        picker.close()
+    found = _plan(scene, PickAction(Decision("o1", 270.0, 0.0), -math.pi / 2,
+                                    (far, unreachable, near)))
     assert isinstance(found, PlanFailure) and found.stage == Stage.PLACEMENT
     # every site once without the retry; then the one OMPL timed out on, with it (and all
     # that again from the whole way out, the short retreat's put-downs having failed)
