@@ -145,6 +145,18 @@ def test_approach_blocked_the_neighbour_the_hand_meets_comes_first() -> None:
     assert "relocating n first" in policy.recoveries[-1].detail
 
 
+def test_a_blocker_put_down_inside_the_shelf_before_is_not_moved_again() -> None:
+    # n was put down inside the shelf in an earlier round, and the hand meets it again:
+    # moving it to a spot the footprint chooses could put it back where the arm meets it
+    scene = scene_of(("t", 0.30, 0.25), ("n", 0.30 + 2 * R + 0.03, 0.25))
+    policy = round_for(scene, relocated=("n",))
+    action = policy.start()
+    while action is not None and action.object == "t":
+        action = policy.after(failure(Stage.APPROACH, action, blocking=("n",)))
+    assert action is None or action.object != "n"
+    assert not any("relocating n first" in r.detail for r in policy.recoveries)
+
+
 def test_approach_blocked_with_the_footprint_blocked_everywhere_the_search_frees_it() -> None:
     gap = 2 * R + 0.038  # the disc leaves t a narrow way out; the hand meets a neighbour in it
     scene = scene_of(("t", 0.30, 0.20), ("l", 0.30 - gap, 0.20), ("r", 0.30 + gap, 0.20))

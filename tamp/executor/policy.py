@@ -358,10 +358,15 @@ class RoundPolicy:
 
         A blocker that is accessible itself is picked along the free direction nearest its
         front. One that is blocked in turn is made accessible first, by the task layer with
-        the blocker as sub-target (the neighbour chain); its first pick is returned.
+        the blocker as sub-target (the neighbour chain); its first pick is returned. A blocker
+        already put down inside the shelf is not moved again: the spots that block neither
+        the target nor the plan are chosen on the footprint, which the arm's links can
+        exceed (the Panda's), so the same spot could be chosen again and the hand be blocked
+        again, round after round.
         """
         scene, layout = self.scene, self.layout
         present = layout.all_present()
+        blocking = tuple(b for b in blocking if b not in self.history.relocated)
         for object_id in blocking:
             if (object_id == scene.target or object_id not in layout.ids
                     or object_id in self.tried):
