@@ -178,9 +178,8 @@ def test_a_pull_is_planned_in_full_its_rollout_ends_near_the_prediction_the_worl
         before = world.object_pose("t")
         plan = planner.plan(PullAction(pull))
         assert not hasattr(plan, "stage"), plan
-        assert [s.label for s in plan.segments] == ["transit", "lower", "pull", "lift",
-                                                    "return"]
-        assert [s.contact for s in plan.segments] == [False, True, True, True, False]
+        assert [s.label for s in plan.segments] == ["transit", "lower", "pull", "lift"]
+        assert [s.contact for s in plan.segments] == [False, True, True, True]
         assert plan.rollout.error_m < 0.02 and plan.rollout.tilt_deg < 10.0
         (name, x, y), = plan.rollout.ends
         assert name == "t" and y < 0.35 - 0.03, "it came out towards the opening"

@@ -155,9 +155,9 @@ def test_a_push_is_planned_in_full_and_its_rollout_ends_near_the_prediction() ->
         before = world.object_pose("t")
         plan = planner.plan(PushAction(predict(scene, "t", INTO, 0.06)))
         assert not hasattr(plan, "stage"), plan
-        assert [s.label for s in plan.segments] == ["transit", "approach", "push", "withdraw",
-                                                    "return"]
-        assert [s.contact for s in plan.segments] == [False, True, True, True, False]
+        # no way home is run: the next action's transit starts where the withdrawal ends
+        assert [s.label for s in plan.segments] == ["transit", "approach", "push", "withdraw"]
+        assert [s.contact for s in plan.segments] == [False, True, True, True]
         assert plan.rollout.error_m < 0.02 and plan.rollout.tilt_deg < 10.0
         assert world.object_pose("t") == before, "the planning world is put back"
     finally:

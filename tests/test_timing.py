@@ -22,6 +22,7 @@ from tamp.motion.timing import (
     cartesian_trajectory,
     concatenate,
     hold,
+    off_path,
     time_parameterize,
     trapezoidal_parameterize,
 )
@@ -345,3 +346,58 @@ def test_sample_uniform_rejects_a_non_positive_step():
     with pytest.raises(ValueError):
         trajectory.sample_uniform(0.0)
     assert math.isclose(trajectory.sample_uniform(0.3)[0][-1], 1.0)
+
+
+def _tool_speeds(trajectory):
+    steps = np.linalg.norm(np.diff(trajectory.tool_positions, axis=0), axis=1)
+    return steps / np.diff(trajectory.times)
+
+
+def test_a_line_with_a_speed_per_segment_ramps_between_them_at_the_acceleration():
+    # 30 cm in 1 cm steps: slow for the first and last 5 cm (near objects), fast in between
+    joints = np.linspace([0.0, 0.0], [0.3, 0.0], 31)
+    tool = np.linspace([0.0, 0.0, 0.0], [0.3, 0.0, 0.0], 31)
+    caps = np.full(30, 0.2)
+    caps[:5] = caps[-5:] = APPROACH_SPEED
+    trajectory = cartesian_trajectory(joints, tool, v_max=10.0, speed=caps, acceleration=0.5)
+    speeds = _tool_speeds(trajectory)
+    assert np.all(speeds <= caps + 1e-9)
+    np.testing.assert_allclose(speeds[:5], APPROACH_SPEED)  # slow where the caps say so
+    np.testing.assert_allclose(speeds[-5:], APPROACH_SPEED)
+    assert speeds.max() > 0.15  # and faster where it is free
+    # from one segment to the next the mean speed changes no faster than the acceleration
+    # allows over the 1 cm between their midpoints (a ramp through both)
+    assert np.all(np.abs(np.diff(speeds ** 2)) <= 2 * 0.5 * 0.02 + 1e-9)
+    slow = cartesian_trajectory(joints, tool, v_max=10.0)
+    assert trajectory.duration < 0.6 * slow.duration  # 2 s of it the 10 cm at 5 cm/s
+
+
+def test_a_line_with_one_speed_per_segment_is_the_constant_speed_line():
+    joints = np.linspace([0.0, 0.0], [0.2, 0.1], 11)
+    tool = np.linspace([0.3, -0.2, 0.1], [0.3, 0.0, 0.1], 11)
+    same = cartesian_trajectory(joints, tool, v_max=1.0, speed=np.full(10, APPROACH_SPEED))
+    np.testing.assert_allclose(same.times, cartesian_trajectory(joints, tool, v_max=1.0).times)
+
+
+def test_per_segment_speeds_need_an_acceleration_and_positive_speeds():
+    joints = np.linspace([0.0], [0.1], 3)
+    tool = np.linspace([0.0, 0.0, 0.0], [0.02, 0.0, 0.0], 3)
+    with pytest.raises(ValueError, match="acceleration"):
+        cartesian_trajectory(joints, tool, v_max=1.0, speed=[0.05, 0.2])
+    with pytest.raises(ValueError, match="speed"):
+        cartesian_trajectory(joints, tool, v_max=1.0, speed=[0.05, 0.0], acceleration=0.5)
+
+
+def test_off_path_finds_the_rounded_corner_and_only_it_at_the_check_step():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    rounded = time_parameterize(path, 1.0, 1.0, corner_tolerance=0.1)
+    assert rounded.method == "toppra"
+    off = off_path(rounded, path)
+    assert len(off) > 0
+    corner = np.array([1.0, 0.0])
+    # every point it returns is off the polyline, within the rounding's reach of the corner
+    assert np.all(np.linalg.norm(off - corner, axis=1) < 0.5)
+    assert np.all(np.minimum(np.abs(off[:, 1]), np.abs(off[:, 0] - 1.0)) > 1e-3 - 1e-12)
+    assert np.max(np.linalg.norm(np.diff(off, axis=0), axis=1)) <= 0.005 + 1e-12
+    # the exact polyline (a stop at the corner) leaves it nowhere
+    assert len(off_path(time_parameterize(path, 1.0, 1.0, corner_tolerance=0.0), path)) == 0

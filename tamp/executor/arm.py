@@ -21,18 +21,19 @@ import numpy as np
 
 from tamp.core.contact import Contact
 from tamp.core.grasp import HeldObject
-from tamp.core.segment import Segment
+from tamp.core.segment import Segment, SegmentKind
 from tamp.core.trajectory import Trajectory
 from tamp.motion.grasps import GraspOptions, cartesian_waypoints
 from tamp.motion.ompl_adapter import MotionOptions, MotionResult, plan_motion
-from tamp.motion.timing import APPROACH_SPEED, cartesian_trajectory, time_parameterize
+from tamp.motion.timing import APPROACH_SPEED, cartesian_trajectory, off_path, time_parameterize
 from tamp.robots.hand import fitted_opening
-from tamp.sim.collision import DEFAULT_MARGIN, CollisionChecker
+from tamp.sim.collision import DEFAULT_MARGIN, CollisionChecker, make_collision_fn
 from tamp.sim.ik import IKOptions, IKResult, solve_ik, solve_ik_path
 from tamp.sim.world import World
 
-__all__ = ["ARM_MOTION", "CARTESIAN_STEP", "FALLBACK_SPEED_SCALE", "MAX_JOINT_STEP", "Arm",
-           "JointMotion", "MotionSettings", "Motions"]
+__all__ = ["ARM_MOTION", "CARTESIAN_STEP", "FALLBACK_SPEED_SCALE", "MAX_JOINT_STEP",
+           "RESHAPE_STEPS", "ROUNDED_CORNERS", "Arm",
+           "JointMotion", "MotionSettings", "Motions", "Transit"]
 
 #: Cartesian waypoint spacing of approach, lift, retreat, lowering and withdrawal (m).
 CARTESIAN_STEP = 0.01
@@ -40,6 +41,14 @@ CARTESIAN_STEP = 0.01
 MAX_JOINT_STEP = 0.25
 #: Joint speed scale of a line that had to fall back to a joint-space plan (see :meth:`Arm.line`).
 FALLBACK_SPEED_SCALE = 0.25
+#: Corner tolerances (rad) a joint path's rounding tries, widest first, where its checker
+#: passes the arcs (:meth:`Arm.timed`); on the default scene 0.2 rad took 10 % off the robot
+#: time that 1e-3 rad gives, and wider took no more.
+ROUNDED_CORNERS = (0.2, 0.05)
+#: Fractions of the way between two hand shapes checked where the hand reshapes away from
+#: home (:meth:`Arm.transit`); the new shape itself is the transit's start check. The finger
+#: joints turn monotonically between the two, so the halfway shape stands for the sweep.
+RESHAPE_STEPS = (0.5,)
 #: OMPL settings for the 6-DOF arm (see MotionSettings.motion).
 ARM_MOTION = MotionOptions(resolution=0.04, fine_factor=8, range=1.0)
 
@@ -64,6 +73,15 @@ class MotionSettings:
     ik : IKOptions
     approach_speed : float
         End-effector speed of the Cartesian lines (m/s).
+    clear_speed : float | None
+        Tool speed of a Cartesian line where the arm and the held object keep
+        ``slow_clearance`` from every object (m/s), capped by the robot's published
+        ``max_cartesian_speed``; ``None``: every line at ``approach_speed``. Pushes and pulls
+        keep their own contact speeds.
+    slow_clearance : float
+        Distance (m) from an object within which a line slows to ``approach_speed``.
+    tool_acceleration : float
+        How fast a line changes between those speeds (m/s^2).
     fit_fingers : bool
         Open the hand to fit each object (:func:`tamp.robots.hand.fitted_opening`) for its
         transit, approach and release; False: the robot's named preshape, as before.
@@ -77,6 +95,9 @@ class MotionSettings:
     grasp: GraspOptions = field(default_factory=GraspOptions)
     ik: IKOptions = field(default_factory=IKOptions)
     approach_speed: float = APPROACH_SPEED
+    clear_speed: float | None = 0.2
+    slow_clearance: float = 0.03
+    tool_acceleration: float = 0.5
     fit_fingers: bool = True
     finger_clearance: float | None = None
 
@@ -133,12 +154,29 @@ class Arm:
             return robot.finger_preshape
         return fitted_opening(robot, radius, self.settings.finger_clearance).positions
 
-    def timed(self, path: np.ndarray | tuple[np.ndarray, ...], speed_scale: float = 1.0
+    def timed(self, path: np.ndarray | tuple[np.ndarray, ...], speed_scale: float = 1.0,
+              checker: CollisionChecker | None = None, held: HeldObject | None = None
               ) -> Trajectory:
-        """Time-optimal parameterisation of a joint path under the robot's limits."""
+        """Time-optimal parameterisation of a joint path under the robot's limits.
+
+        With the ``checker`` (and ``held`` object) the path was planned with, corners are
+        rounded as far as that checker allows: each of :data:`ROUNDED_CORNERS` in turn,
+        widest first, is kept if it is faster and every configuration on its arcs (those
+        more than the default 1e-3 rad off the checked path, at 5 mrad) is valid. Otherwise,
+        and without a checker, corners stay within 1e-3 rad (covered by the margin).
+        """
         robot = self.world.robot
-        return time_parameterize(np.asarray(path), robot.max_velocity_array * speed_scale,
-                                 robot.max_acceleration_array * speed_scale)
+        v_max = robot.max_velocity_array * speed_scale
+        a_max = robot.max_acceleration_array * speed_scale
+        waypoints = np.asarray(path)
+        if checker is not None and len(waypoints) > 2:
+            for tolerance in ROUNDED_CORNERS:
+                rounded = time_parameterize(waypoints, v_max, a_max, tolerance)
+                # "toppra": faster than stopping at every waypoint (time_parameterize)
+                if rounded.method == "toppra" and all(
+                        checker.is_valid(q, held) for q in off_path(rounded, waypoints)):
+                    return rounded
+        return time_parameterize(waypoints, v_max, a_max)
 
     def ik(self, world_from_grasp: np.ndarray, q_start: np.ndarray,
            checker: CollisionChecker | None, held: HeldObject | None = None
@@ -190,6 +228,64 @@ class Arm:
                             _scaled(settings.motion, settings.budget_growth))
         return JointMotion(retry, retried_after=first.reason)
 
+    def here(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where the arm stands and how the hand is shaped (rad), read before a plan moves
+        the planning world's arm: where its :meth:`transit` starts."""
+        return self.world.arm_q(), self.world.finger_q()
+
+    def transit(self, here: tuple[np.ndarray, np.ndarray], q_goal: np.ndarray,
+                checker: CollisionChecker, fingers: tuple[float, ...], *,
+                inject_failure: bool = False) -> Transit:
+        """The move from ``here`` (:meth:`here`) to ``q_goal``, the hand shaped to
+        ``fingers`` (as ``checker`` checks it).
+
+        An action ends where its last move leaves the arm (a put-down at the staging table
+        goes on from there, with no stop at home); the hand reshapes before the transit
+        leaves. Where the hand cannot reshape where the arm stands (a shape on the way, at
+        :data:`RESHAPE_STEPS`, or the new one itself meets something), or OMPL's first
+        attempt finds no way from there, the
+        arm first goes home with the hand as it is, and the transit starts from there, as
+        every transit did before actions went on from where the last one ended. (On the
+        default scene the transit out of the shelf after a push, the hand opened to fit the
+        next object, found no way in 160,000 checks, where home and on from there took 5,000:
+        the bigger budget is kept for the way from home.)
+        """
+        world = self.world
+        q_start, fingers_now = here
+        if np.allclose(q_start, self.home, atol=1e-9, rtol=0.0):
+            return Transit.of(self, self.joint_motion(q_start, q_goal, checker, None,
+                                                      inject_failure=inject_failure),
+                              checker, fingers)
+        if self._reshapes(q_start, fingers_now, fingers):
+            query = self.joint_motion(q_start, q_goal, checker, None,
+                                      inject_failure=inject_failure, retry=False)
+            if query.result.success:
+                return Transit.of(self, query, checker, fingers)
+        with make_collision_fn(world, margin=self.settings.margin,
+                               fingers=fingers_now) as as_it_is:
+            home = self.joint_motion(q_start, self.home, as_it_is, None)
+            if not home.result.success:
+                return Transit(home, ())
+            back = (Segment(SegmentKind.MOVE, "return",
+                            self.timed(home.result.path, checker=as_it_is)),)
+        return Transit.of(self, self.joint_motion(self.home, q_goal, checker, None), checker,
+                          fingers, home, back)
+
+    def _reshapes(self, q: np.ndarray, fingers_now: np.ndarray,
+                  fingers: tuple[float, ...]) -> bool:
+        """Whether the hand turns its fingers from ``fingers_now`` to ``fingers`` at ``q``
+        without meeting anything: each shape on the way is checked (the last one is the
+        transit's own start check)."""
+        start, end = np.asarray(fingers_now, dtype=float), np.asarray(fingers, dtype=float)
+        if np.allclose(start, end, atol=1e-9, rtol=0.0):
+            return True
+        for step in RESHAPE_STEPS:
+            with make_collision_fn(self.world, margin=self.settings.margin,
+                                   fingers=start + step * (end - start)) as shaped:
+                if not shaped.is_valid(q):
+                    return False
+        return True
+
     def line(self, start: np.ndarray, end: np.ndarray, q_start: np.ndarray,
              checker: CollisionChecker, held: HeldObject | None = None, *, detour: bool = True,
              speed: float | None = None) -> tuple[Trajectory, np.ndarray] | None:
@@ -226,8 +322,9 @@ class Arm:
                              max_joint_step=MAX_JOINT_STEP, options=self.settings.ik)
         if path is not None:
             positions = np.array([pose[:3, 3] for pose in poses])
+            caps = speed if speed is not None else self._speeds(path, poses, held)
             return (cartesian_trajectory(path, positions, self.world.robot.max_velocity_array,
-                                         speed or self.settings.approach_speed), path[-1])
+                                         caps, self.settings.tool_acceleration), path[-1])
         if not detour:
             return None
         goal = self.ik(end, q_start, checker, held)
@@ -238,6 +335,54 @@ class Arm:
             return None
         return (self.timed(query.result.path, FALLBACK_SPEED_SCALE),
                 np.asarray(query.result.path[-1]))
+
+    def _speeds(self, path: Sequence[np.ndarray], poses: Sequence[np.ndarray],
+                held: HeldObject | None) -> float | np.ndarray:
+        """Speed cap (m/s) of each segment of a line: ``approach_speed`` where either end
+        has the arm, the hand opened to the robot's preshape (its widest) or closed on the
+        held object, or the held object within ``slow_clearance`` of an object; the clear
+        speed elsewhere."""
+        settings, world = self.settings, self.world
+        slow = settings.approach_speed
+        fast = settings.clear_speed
+        if fast is not None and world.robot.max_cartesian_speed is not None:
+            fast = min(fast, world.robot.max_cartesian_speed)
+        if fast is None or fast <= slow:
+            return slow
+        near = self._near_objects(path, poses, held)
+        slow_segment = near[:-1] | near[1:]
+        return np.where(slow_segment, slow, fast)
+
+    def _near_objects(self, path: Sequence[np.ndarray], poses: Sequence[np.ndarray],
+                      held: HeldObject | None) -> np.ndarray:
+        """Whether the arm or the held object is within ``slow_clearance`` of an object, at
+        each waypoint (pybullet's closest points for the arm; the held object as the upright
+        disc it stays, against the others' footprint discs)."""
+        world, clearance = self.world, self.settings.slow_clearance
+        p, cid = world.p, world.client
+        others = [i for i in world.object_ids if held is None or i != held.object_id]
+        bodies = [world.object_body(i) for i in others]
+        specs = [world.object_spec(i) for i in others]
+        world.set_fingers("preshape" if held is None else "closed")
+        near = np.zeros(len(path), dtype=bool)
+        if held is not None:
+            spec = world.object_spec(held.object_id)
+            xy = np.array([world.object_pose(i).position[:2] for i in others]).reshape(-1, 2)
+            radii = np.array([o.radius for o in specs])
+            tops = np.array([o.height for o in specs])
+        for k, (q, world_from_grasp) in enumerate(zip(path, poses, strict=True)):
+            world.set_arm(q)
+            if any(p.getClosestPoints(world.robot_id, body, clearance, physicsClientId=cid)
+                   for body in bodies):
+                near[k] = True
+                continue
+            if held is not None and len(specs):
+                world_from_object = world_from_grasp @ held.matrix
+                centre = world_from_object[:3, 3]
+                bottom = centre[2] - spec.height / 2.0
+                apart = (np.linalg.norm(xy - centre[:2], axis=1) - radii - spec.radius)
+                near[k] = bool(np.any((apart < clearance) & (bottom < tops + clearance)))
+        return near
 
     def hits_on_line(self, poses: list[np.ndarray], q_start: np.ndarray,
                      checker: CollisionChecker) -> tuple[str, ...]:
@@ -255,6 +400,38 @@ class Arm:
         """The world's objects among the ``other`` sides of ``contacts``."""
         objects = set(self.world.object_ids)
         return {c.other for c in contacts if c.other in objects}
+
+
+@dataclass(frozen=True)
+class Transit:
+    """The way to an action's first pose (:meth:`Arm.transit`): the OMPL query, its timed
+    moves (none where it failed), and the one home before it where the hand could not
+    reshape where the arm stood."""
+
+    query: JointMotion
+    segments: tuple[Segment, ...]
+    home: JointMotion | None = None
+
+    @classmethod
+    def of(cls, arm: Arm, query: JointMotion, checker: CollisionChecker,
+           fingers: tuple[float, ...], home: JointMotion | None = None,
+           before: tuple[Segment, ...] = ()) -> Transit:
+        """The transit ``query`` timed with its ``checker``; the hand reshapes before it
+        leaves."""
+        if not query.result.success:
+            return cls(query, (), home)
+        move = Segment(SegmentKind.MOVE, "transit",
+                       arm.timed(query.result.path, checker=checker), fingers=fingers)
+        return cls(query, (*before, move), home)
+
+    @property
+    def result(self) -> MotionResult:
+        return self.query.result
+
+    @property
+    def retried_after(self) -> tuple[str, ...]:
+        return tuple(q.retried_after for q in (self.home, self.query)
+                     if q is not None and q.retried_after)
 
 
 @dataclass(frozen=True)

@@ -396,7 +396,10 @@ class PickPlanner:
         first seeds (default the arm's configuration, then home)."""
         arm, scene = self.arm, self._scene
         world = arm.world
-        q_start = world.arm_q()
+        here = arm.here()
+        # IK is seeded from home wherever the arm stands: the branches the reach model was
+        # measured with, which OMPL reaches in fewer checks than those near the table
+        q_start = arm.home
         u = (math.cos(phi), math.sin(phi))
         closing = [n.id for n in map(scene.object, checkers.near)
                    if (n.x - obj.x) * u[0] + (n.y - obj.y) * u[1] > 1e-9]
@@ -451,22 +454,20 @@ class PickPlanner:
                                                 " deg)")
                 return PlanFailure(Stage.CARTESIAN, obj.id,
                                    f"no smooth retreat for {obj.id}{how}")
-            query = arm.joint_motion(q_start, q_pre, checkers.free, None,
-                                     inject_failure=inject_planner_failure)
-            transit = query.result
-            if not transit.success:
+            transit = arm.transit(here, q_pre, checkers.free, checkers.preshape,
+                                  inject_failure=inject_planner_failure)
+            if not transit.result.success:
                 return planner_failure(Stage.TRANSIT, obj.id, f"transit to {obj.id}",
-                                       transit.reason)
+                                       transit.result.reason)
         segments = (
             # the hand opens to fit the object before it leaves: transit, pre-grasp and
             # approach were checked with that opening
-            Segment(SegmentKind.MOVE, "transit", arm.timed(transit.path),
-                    fingers=checkers.preshape),
+            *transit.segments,
             Segment(SegmentKind.MOVE, "approach", approach[0]),
             Segment(SegmentKind.CLOSE, "grasp", object_id=obj.id,
                     grasp_from_object=poses.grasp_from_object),
             Segment(SegmentKind.MOVE, "lift", lift[0]),
             *retreat[0],
         )
-        retried = (query.retried_after,) if query.retried_after else ()
-        return Motions(segments, retreat[1], transit.planner, retried), poses
+        return Motions(segments, retreat[1], transit.result.planner,
+                       transit.retried_after), poses

@@ -11,7 +11,8 @@ o along ``phi`` by d (:class:`~tamp.task.pull.Pull`) is, from the current arm co
    :data:`~tamp.executor.push.CONTACT_GAP` behind o's back;
 3. *pull*: a straight line d along u at :data:`~tamp.executor.push.PUSH_SPEED`;
 4. *lift*: straight up by :data:`RAISE`;
-5. *return* home (OMPL), with the pulled objects where the rollout left them.
+5. a way home (OMPL), with the pulled objects where the rollout left them, planned to prove
+   that the arm can leave and not run: the next action's transit starts where the lift ends.
 
 Lower, pull and lift let the hand touch the pulled objects and nothing else, and are rolled
 out in physics on the planning world before the plan is returned, held to the push's limits

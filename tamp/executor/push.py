@@ -13,7 +13,9 @@ A push of object o along
 2. *approach*: a straight line until the thumb's front meets o's front on the push line;
 3. *push*: a straight line d further at :data:`PUSH_SPEED`;
 4. *withdraw*: straight back to where the approach began;
-5. *return* home (OMPL), with the pushed objects where the rollout left them.
+5. a way home (OMPL), with the pushed objects where the rollout left them, proves that the
+   arm can leave; it is not run: the next action's transit starts where the withdrawal
+   ends (:meth:`~tamp.executor.arm.Arm.transit`).
 
 Approach, push and withdrawal let the hand touch the pushed objects and nothing else. Before
 the plan is returned, those three moves are *rolled out* with physics on the planning world,
@@ -97,7 +99,7 @@ def world_from_pusher(x: float, y: float, z: float, phi: float) -> np.ndarray:
 
 class ContactPlanner:
     """What the push and the pull planners share: a transit to a pre-pose, straight contact
-    lines on one IK branch rolled out in physics, and the return home.
+    lines on one IK branch rolled out in physics, and a way home that proves the arm can leave.
 
     Parameters
     ----------
@@ -126,7 +128,8 @@ class ContactPlanner:
                     labels: tuple[str, str, str], fingers: tuple[float, ...]
                     ) -> ActionPlan | PlanFailure:
         """Transit to ``poses[0]``, the three straight contact lines through the rest (the
-        second at :data:`PUSH_SPEED`), rolled out in physics, then the return home; or why
+        second at :data:`PUSH_SPEED`), rolled out in physics, then a way home (planned, not
+        run); or why
         there are none (up to ``action.branches`` IK branches of the first pose tried)."""
         arm, noun = self.arm, self.noun
         world = arm.world
@@ -135,11 +138,12 @@ class ContactPlanner:
         touching = tuple(("hand", moved) for moved, _, _ in action.moved)
         free = make_collision_fn(world, margin=margin, fingers=fingers)
         contact = make_collision_fn(world, margin=margin, fingers=fingers, ignore=touching)
+        here = arm.here()
         try:
-            q_start = world.arm_q()
             with world.preserved():
                 world.set_fingers(fingers)
-                found = self._lines(poses, q_start, free, contact, action.branches)
+                # seeded from home wherever the arm stands, as a pick's IK is
+                found = self._lines(poses, arm.home, free, contact, action.branches)
                 if found == Stage.IK:
                     return PlanFailure(Stage.IK, name, f"no verified IK for the {noun} of "
                                        f"{name} at {action.phi_deg:.1f} deg")
@@ -148,10 +152,11 @@ class ContactPlanner:
                     return PlanFailure(Stage.CARTESIAN, name, f"no straight {noun} of {name} "
                                        f"along {along:.1f} deg")
                 q_pre, lines = found
-                transit = arm.joint_motion(q_start, q_pre, free, None).result
-                if not transit.success:
+            with world.preserved():
+                transit = arm.transit(here, q_pre, free, fingers)
+                if not transit.result.success:
                     return planner_failure(Stage.TRANSIT, name, f"transit to {noun} {name}",
-                                           transit.reason)
+                                           transit.result.reason)
             contact_moves = tuple(Segment(SegmentKind.MOVE, label, line[0], contact=True)
                                   for label, line in zip(labels, lines, strict=True))
             with world.preserved():
@@ -160,6 +165,9 @@ class ContactPlanner:
                 if refused is not None:
                     return PlanFailure(Stage.ROLLOUT, name, f"the {noun} of {name} "
                                        f"{refused} in its physics rollout")
+                # The way home, with the objects where the rollout left them, proves the arm
+                # can leave; it is not run: the next action's transit starts where the
+                # contact lines end (Arm.transit).
                 home = make_collision_fn(world, margin=margin, fingers=fingers)
                 try:
                     back_home = arm.joint_motion(lines[-1][1], arm.home, home, None).result
@@ -171,11 +179,8 @@ class ContactPlanner:
         finally:
             free.close()
             contact.close()
-        segments = (Segment(SegmentKind.MOVE, "transit", arm.timed(transit.path),
-                            fingers=fingers),
-                    *contact_moves,
-                    Segment(SegmentKind.MOVE, "return", arm.timed(back_home.path)))
-        return ActionPlan(action, segments, transit.planner, rollout=rollout)
+        segments = (*transit.segments, *contact_moves)
+        return ActionPlan(action, segments, transit.result.planner, rollout=rollout)
 
     def _lines(self, poses: tuple[np.ndarray, ...], q_start: np.ndarray, free, contact,
                branches: int):

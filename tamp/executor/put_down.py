@@ -10,7 +10,9 @@ object has passed its neighbours (:func:`tamp.motion.grasps.clear_travel`). A pu
 2. *lower* it straight onto the surface, *release* it (the hand opens to the object's fitted
    opening, the one it came in with), *withdraw* straight back along the hand axis, or, where
    that line fails, the way it came in: straight up, then (in the shelf) the carry backwards;
-3. *return* (OMPL) home.
+3. the arm stays where the withdrawal left it, and the next action's transit starts there
+   (:meth:`~tamp.executor.arm.Arm.transit`); inside the shelf a way home (OMPL) is planned,
+   not run, to prove that the arm can leave.
 
 The object keeps its place in the hand, so it stands upright at the site. Both the staging
 table's top and the shelf floor are the plane z = 0 of the world. Planning runs on the
@@ -44,7 +46,9 @@ def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Che
     result = query.result
     if not result.success:
         return planner_failure(Stage.TRANSFER, held.object_id, "delivery to home", result.reason)
-    return Motions((Segment(SegmentKind.MOVE, "transfer", arm.timed(result.path)),),
+    transfer = Segment(SegmentKind.MOVE, "transfer",
+                       arm.timed(result.path, checker=checkers.holding, held=held))
+    return Motions((transfer,),
                    np.asarray(result.path[-1]), result.planner,
                    (query.retried_after,) if query.retried_after else ())
 
@@ -52,7 +56,7 @@ def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Che
 def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSite,
                   q_start: np.ndarray, checkers: Checkers, scene: Scene | None = None,
                   retry: bool = True) -> Motions | PlanFailure:
-    """Carry the held obstacle to ``site``, put it down, withdraw and go home.
+    """Carry the held obstacle to ``site``, put it down and withdraw.
 
     ``scene`` is the observed scene whose objects (``obj`` apart) are the in-shelf spot's
     neighbours, which the straight carry passes; default the planning world's as it stands.
@@ -101,6 +105,7 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
         transfer = transfer_query.result
         if not transfer.success:
             return planner_failure(Stage.TRANSFER, obj.id, f"transfer of {obj.id}", transfer.reason)
+        carried = arm.timed(transfer.path, checker=checkers.holding, held=held)
         # After the release the object stands at the site: check the withdrawal against it.
         world.set_object_pose(obj.id, world.standing_pose(obj.id, site.x, site.y, floor_z))
         # the hand re-opens to the object's own opening and withdraws with it
@@ -131,19 +136,23 @@ def plan_put_down(arm: Arm, obj: SceneObject, held: HeldObject, site: PutDownSit
                     q_back = leg[1]
             # only the last leg is the "withdraw": the hand is clear of the object after it
             labels = ["rise"] * (len(withdrawal) - 1) + ["withdraw"]
-            home_query = arm.joint_motion(q_back, arm.home, after, None)
-        home = home_query.result
-        if not home.success:
-            return planner_failure(Stage.RETURN, obj.id, "return home", home.reason)
+            # The arm stays where the withdrawal leaves it: the next action's transit starts
+            # there (Arm.transit). Inside the shelf, a way home proves that it can leave
+            # with the object standing at the spot; it is not run.
+            home_query = (None if not site.in_shelf
+                          else arm.joint_motion(q_back, arm.home, after, None))
+            if home_query is not None and not home_query.result.success:
+                return planner_failure(Stage.RETURN, obj.id, "return home",
+                                       home_query.result.reason)
     segments = (
-        Segment(SegmentKind.MOVE, "transfer", arm.timed(transfer.path)),
+        Segment(SegmentKind.MOVE, "transfer", carried),
         *((Segment(SegmentKind.MOVE, "carry", carry[0]),) if carry is not None else ()),
         Segment(SegmentKind.MOVE, "lower", lower[0]),
         Segment(SegmentKind.RELEASE, "release", object_id=obj.id,
                 place_at=(site.x, site.y, floor_z), fingers=checkers.preshape),
         *(Segment(SegmentKind.MOVE, label, leg)
           for label, leg in zip(labels, withdrawal, strict=True)),
-        Segment(SegmentKind.MOVE, "return", arm.timed(home.path)),
     )
-    retried = tuple(q.retried_after for q in (transfer_query, home_query) if q.retried_after)
-    return Motions(segments, arm.home.copy(), transfer.planner, retried)
+    retried = tuple(q.retried_after for q in (transfer_query, home_query)
+                    if q is not None and q.retried_after)
+    return Motions(segments, np.asarray(q_back), transfer.planner, retried)

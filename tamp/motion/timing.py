@@ -394,6 +394,38 @@ def time_parameterize(
     return trajectory if trajectory.duration < stops.duration else stops
 
 
+def off_path(trajectory: Trajectory, path: np.ndarray, tolerance: float = CORNER_TOLERANCE,
+             step: float = 0.005) -> np.ndarray:
+    """The configurations of ``trajectory`` that leave the polyline ``path`` by more than
+    ``tolerance`` (rad, Euclidean): its rounded corners, which the path's own collision
+    checks did not cover. Consecutive ones are joined by points at most ``step`` (rad)
+    apart, so checking the result checks the arcs as finely as a path's edges are.
+
+    Returns
+    -------
+    ndarray, shape (M, dof)
+        Possibly empty.
+    """
+    waypoints = _dedup(_as_path(path))
+    q = np.asarray(trajectory.positions, dtype=float)
+    if len(waypoints) < 3 or len(q) == 0:
+        return q[:0]
+    a, d = waypoints[:-1], np.diff(waypoints, axis=0)
+    # distance of every sample to every segment, by its clipped projection
+    rel = q[:, None, :] - a[None, :, :]
+    t = np.clip(np.einsum("skd,kd->sk", rel, d) / np.einsum("kd,kd->k", d, d), 0.0, 1.0)
+    gap = np.linalg.norm(rel - t[..., None] * d[None], axis=2).min(axis=1)
+    off = gap > tolerance
+    points = []
+    for k in np.flatnonzero(off):
+        if k > 0 and off[k - 1]:
+            between = q[k] - q[k - 1]
+            pieces = int(np.ceil(np.linalg.norm(between) / step))
+            points.extend(q[k - 1] + between * (j / pieces) for j in range(1, pieces))
+        points.append(q[k])
+    return np.array(points).reshape(-1, q.shape[1])
+
+
 # --- Cartesian moves, holds and sequences ---------------------------------------------------
 
 
@@ -410,14 +442,21 @@ def cartesian_trajectory(
     path: np.ndarray,
     world_from_ee_positions: np.ndarray,
     v_max: float | np.ndarray,
-    speed: float = APPROACH_SPEED,
+    speed: float | np.ndarray = APPROACH_SPEED,
+    acceleration: float | None = None,
 ) -> Trajectory:
-    """Time a joint path whose end effector moves along a line at constant ``speed``.
+    """Time a joint path whose end effector moves along a line, at ``speed`` per segment.
 
-    Each segment takes ``|delta p| / speed``, or longer where a joint would otherwise exceed
-    its velocity limit (``max_j |delta q_j| / v_max_j``). Joint velocity is constant within a
-    segment; the end effector starts and stops at ``speed`` (no ramps), which at 5 cm/s the
-    controller absorbs.
+    With one speed, each segment takes ``|delta p| / speed``, or longer where a joint would
+    otherwise exceed its velocity limit (``max_j |delta q_j| / v_max_j``); joint velocity is
+    constant within a segment, and the end effector starts and stops at ``speed`` (no ramps),
+    which at 5 cm/s the controller absorbs.
+
+    With a speed per segment (:meth:`tamp.executor.arm.Arm.through`: slow near objects, fast
+    elsewhere), the tool changes speed at ``acceleration`` at most, and starts and ends at the
+    slowest of them: the waypoints' speeds are capped by both adjacent segments, then by a
+    forward and a backward pass (``v_next^2 <= v^2 + 2 a ds``). Each segment's time is its
+    length over its mean speed, still stretched by the joint limits.
 
     Parameters
     ----------
@@ -427,8 +466,11 @@ def cartesian_trajectory(
         End-effector position (m, world frame) at each waypoint.
     v_max : float or array_like, shape (dof,)
         Joint velocity limits (rad/s).
-    speed : float
-        End-effector speed (m/s), default :data:`APPROACH_SPEED`.
+    speed : float or array_like, shape (K - 1,)
+        End-effector speed (m/s), one for the whole line (default :data:`APPROACH_SPEED`) or
+        a cap per segment.
+    acceleration : float, optional
+        Tool acceleration (m/s^2) between per-segment speeds; needed with them.
 
     Returns
     -------
@@ -440,12 +482,20 @@ def cartesian_trajectory(
     ee = np.array(world_from_ee_positions, dtype=float)
     if ee.ndim != 2 or ee.shape[0] != waypoints.shape[0] or not np.all(np.isfinite(ee)):
         raise ValueError(f"need one finite EE position per waypoint, got shape {ee.shape}")
-    if not (math.isfinite(speed) and speed > 0):
+    caps = np.broadcast_to(np.asarray(speed, dtype=float), (max(len(waypoints) - 1, 0),))
+    if caps.size and not (np.all(np.isfinite(caps)) and np.all(caps > 0)):
         raise ValueError(f"speed must be finite and > 0, got {speed}")
     v_lim = _as_limits(v_max, waypoints.shape[1], "v_max")
     if len(waypoints) == 1:
         return _static(waypoints[0])
-    ee_time = np.linalg.norm(np.diff(ee, axis=0), axis=1) / speed
+    ds = np.linalg.norm(np.diff(ee, axis=0), axis=1)
+    if np.ptp(caps) == 0:
+        ee_time = ds / caps[0]
+    else:
+        if acceleration is None or not (math.isfinite(acceleration) and acceleration > 0):
+            raise ValueError("per-segment speeds need a finite acceleration > 0, got "
+                             f"{acceleration}")
+        ee_time = ds / _ramped_mean_speed(ds, caps, acceleration)
     joint_time = np.max(np.abs(np.diff(waypoints, axis=0)) / v_lim, axis=1)
     dt = np.maximum(ee_time, joint_time)
     keep = np.concatenate([[True], dt > 0])
@@ -455,6 +505,18 @@ def cartesian_trajectory(
         return _static(waypoints[0])
     return Trajectory(np.concatenate([[0.0], np.cumsum(dt)]), waypoints, method="cartesian",
                       tool_positions=ee)
+
+
+def _ramped_mean_speed(ds: np.ndarray, caps: np.ndarray, acceleration: float) -> np.ndarray:
+    """Mean tool speed (m/s) on each segment of lengths ``ds`` under per-segment ``caps``,
+    starting and ending at the slowest cap, changing speed at ``acceleration`` at most."""
+    slowest = float(caps.min())
+    at = np.minimum(np.concatenate([[slowest], caps]), np.concatenate([caps, [slowest]]))
+    for k in range(1, len(at)):  # speeding up
+        at[k] = min(at[k], math.sqrt(at[k - 1] ** 2 + 2.0 * acceleration * ds[k - 1]))
+    for k in range(len(at) - 2, -1, -1):  # slowing down
+        at[k] = min(at[k], math.sqrt(at[k + 1] ** 2 + 2.0 * acceleration * ds[k]))
+    return np.maximum(0.5 * (at[:-1] + at[1:]), slowest)
 
 
 def hold(q: np.ndarray, duration: float) -> Trajectory:
