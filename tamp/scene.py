@@ -73,6 +73,10 @@ class RobotSpec:
     mount_height : float | None
         z (m) of the bottom of the robot's base plate relative to the shelf floor (negative:
         below it); ``None``: the robot config's mount.
+    staging_bearing_deg : float | None
+        Where the staging table stands seen from the base (deg, world frame, counter-clockwise
+        from +x, a multiple of 90: 270 behind the robot, 0 to its right); ``None``: the robot
+        config's (``staging_bearing_deg``).
     """
 
     base: tuple[float, float] = (0.30, -0.20)
@@ -80,6 +84,7 @@ class RobotSpec:
     approach_half_angle_deg: float = 45.0
     model: str = "jaco6"
     mount_height: float | None = None
+    staging_bearing_deg: float | None = None
 
 
 @dataclass(frozen=True)
@@ -206,7 +211,9 @@ class Scene:
                       "gripper_radius": self.robot.gripper_radius,
                       "approach_half_angle_deg": self.robot.approach_half_angle_deg,
                       **({} if self.robot.mount_height is None
-                         else {"mount_height": self.robot.mount_height})},
+                         else {"mount_height": self.robot.mount_height}),
+                      **({} if self.robot.staging_bearing_deg is None
+                         else {"staging_bearing_deg": self.robot.staging_bearing_deg})},
             "safety_margin": self.safety_margin,
             "target": self.target,
             "objects": objects,
@@ -244,7 +251,8 @@ def read_scene_json(path: Path) -> Any:
 # ---------------------------------------------------------------- parsing
 _TOP_KEYS = {"name", "shelf", "robot", "safety_margin", "target", "objects"}
 _SHELF_KEYS = {"width", "depth", "height", "wall_thickness"}
-_ROBOT_KEYS = {"model", "base", "gripper_radius", "approach_half_angle_deg", "mount_height"}
+_ROBOT_KEYS = {"model", "base", "gripper_radius", "approach_half_angle_deg", "mount_height",
+               "staging_bearing_deg"}
 _OBJECT_KEYS = {"id", "shape", "x", "y", "radius", "height", "half_extents", "yaw_deg", "mesh"}
 
 
@@ -314,6 +322,9 @@ def _parse(data: Any) -> Scene:
                                         "robot.approach_half_angle_deg"),
         mount_height=(None if robot_d.get("mount_height") is None
                       else _number(robot_d["mount_height"], "robot.mount_height")),
+        staging_bearing_deg=(None if robot_d.get("staging_bearing_deg") is None
+                             else _number(robot_d["staging_bearing_deg"],
+                                          "robot.staging_bearing_deg")),
     )
     target = top["target"]
     if not isinstance(target, str):
@@ -401,6 +412,9 @@ def _validate(scene: Scene) -> None:
         raise SceneError(f"robot.approach_half_angle_deg must be in (0, 90), got {half}")
     if robot.mount_height is not None:
         _finite(robot.mount_height, "robot.mount_height", limits.MAX_MOUNT_M)
+    bearing = robot.staging_bearing_deg
+    if bearing is not None and not (math.isfinite(bearing) and bearing % 90.0 == 0.0):
+        raise SceneError(f"robot.staging_bearing_deg must be a multiple of 90, got {bearing}")
     bx, by = robot.base
     _finite(bx, "robot.base[0]", limits.MAX_COORD_M)
     _finite(by, "robot.base[1]", limits.MAX_COORD_M)

@@ -200,6 +200,41 @@ def test_a_bad_mount_height_is_named(value, message: str) -> None:
     rejects(data, message)
 
 
+def test_a_scene_may_say_where_the_staging_table_stands_and_round_trips_it() -> None:
+    from tamp.robots import get_robot
+    from tamp.sim.world import staging_bearing
+
+    data = minimal()
+    scene = Scene.from_dict(data)
+    assert scene.robot.staging_bearing_deg is None
+    assert staging_bearing(scene) == get_robot("jaco6").staging_bearing_deg == 270.0
+    assert "staging_bearing_deg" not in scene.to_dict()["robot"]
+    data["robot"]["staging_bearing_deg"] = 0
+    scene = Scene.from_dict(data)
+    assert staging_bearing(scene) == 0.0
+    assert Scene.from_dict(json.loads(scene.to_json())) == scene
+
+
+@pytest.mark.parametrize(("value", "message"),
+                         [(45, "robot.staging_bearing_deg must be a multiple of 90"),
+                          ("left", "robot.staging_bearing_deg must be a number")])
+def test_a_bad_staging_bearing_is_named(value, message: str) -> None:
+    data = minimal()
+    data["robot"]["staging_bearing_deg"] = value
+    rejects(data, message)
+
+
+def test_a_scene_with_its_own_staging_table_gets_its_own_reach_key() -> None:
+    from tamp.executor.reach import reach_key
+
+    data = minimal()
+    same = dict(data, robot=dict(data["robot"], staging_bearing_deg=270))
+    beside = dict(data, robot=dict(data["robot"], staging_bearing_deg=0))
+    key = reach_key(Scene.from_dict(data))
+    assert reach_key(Scene.from_dict(same)) == key, "the config's own bearing: the same model"
+    assert reach_key(Scene.from_dict(beside)) != key
+
+
 def test_unknown_target_is_named() -> None:
     data = minimal()
     data["target"] = "o9"

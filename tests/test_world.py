@@ -223,6 +223,15 @@ def test_each_robot_stands_its_table_where_its_config_says():
                                                         bearing_deg=0.0)
 
 
+def test_a_scene_may_stand_the_table_elsewhere_than_its_robots_config_says():
+    from dataclasses import replace
+
+    scene = replace(SCENE, robot=replace(SCENE.robot, staging_bearing_deg=0.0))
+    with World.build(scene) as jaco:
+        assert jaco.staging == StagingArea.for_objects(len(SCENE.objects), SCENE.robot.base,
+                                                       bearing_deg=0.0)
+
+
 # -- robot state -----------------------------------------------------------------------------------
 
 

@@ -49,7 +49,7 @@ from tamp.paths import robots_dir
 from tamp.robots import get_robot
 from tamp.robots.hand_cache import cache_dir
 from tamp.scene import Scene, SceneObject
-from tamp.sim.world import RobotMount, World, mount_for
+from tamp.sim.world import RobotMount, World, mount_for, staging_bearing
 from tamp.task.angles import SEARCH_CONE_DEG, bearing_to_base, wrap
 from tamp.task.geometry import Layout, free_intervals, in_intervals
 
@@ -113,8 +113,9 @@ _NOT_REACH = ("urdf_path", "mount", "pusher", "max_cartesian_speed")
 
 def reach_key(scene: Scene, mount: RobotMount | None = None) -> str:
     """Digest of everything the reach depends on: the robot's config and URDF bytes, the
-    mount (default the scene's, :func:`~tamp.sim.world.mount_for`), the base's place, the
-    shelf, the grasp's constants and the grid."""
+    mount (default the scene's, :func:`~tamp.sim.world.mount_for`), the staging table's
+    bearing where the scene sets its own, the base's place, the shelf, the grasp's constants
+    and the grid."""
     robot = get_robot(scene.robot.model)
     mount = mount if mount is not None else mount_for(scene, robot)
     h = hashlib.sha256()
@@ -127,6 +128,9 @@ def reach_key(scene: Scene, mount: RobotMount | None = None) -> str:
     config = {f.name: getattr(robot, f.name) for f in dataclasses.fields(robot)
               if f.name not in _NOT_REACH}
     h.update(json.dumps(config, default=str).encode())
+    bearing = staging_bearing(scene, robot)
+    if bearing != robot.staging_bearing_deg:  # a scene's own table (the config's is above)
+        h.update(json.dumps(["staging_bearing_deg", bearing]).encode())
     h.update(Path(robot.urdf_path).read_bytes())
     return h.hexdigest()[:24]
 

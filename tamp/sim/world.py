@@ -103,6 +103,7 @@ __all__ = [
     "StagingArea",
     "World",
     "mount_for",
+    "staging_bearing",
 ]
 
 #: Footprints of objects at rest in contact may overlap this much in the solver (m).
@@ -135,6 +136,14 @@ def mount_for(scene: Scene, robot: RobotConfig | None = None) -> RobotMount:
     robot = robot if robot is not None else get_robot(scene.robot.model)
     height = scene.robot.mount_height
     return robot.mount if height is None else replace(robot.mount, height=height)
+
+
+def staging_bearing(scene: Scene, robot: RobotConfig | None = None) -> float:
+    """Where ``scene``'s staging table stands seen from the base (deg): the scene's
+    ``robot.staging_bearing_deg``, else the robot config's."""
+    robot = robot if robot is not None else get_robot(scene.robot.model)
+    bearing = scene.robot.staging_bearing_deg
+    return robot.staging_bearing_deg if bearing is None else float(bearing) % 360.0
 
 
 @dataclass(frozen=True)
@@ -374,7 +383,8 @@ class World:
         world = cls(p=p, client=client, robot=robot, scene=scene, mount=mount,
                     staging=(staging if staging is not None
                              else StagingArea.for_objects(len(scene.objects), scene.robot.base,
-                                                          bearing_deg=robot.staging_bearing_deg)),
+                                                          bearing_deg=staging_bearing(scene,
+                                                                                      robot))),
                     scene_dir=Path(scene_dir) if scene_dir is not None else scene.source_dir,
                     object_mass=object_mass)
         try:
