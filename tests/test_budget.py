@@ -208,6 +208,7 @@ def test_an_episode_job_runs_with_its_budget_and_records_it(monkeypatch) -> None
         seen.append(options.motion.motion)
         return SimpleNamespace(success=True, failure_reason=None, relocations=("o1",),
                                execution_time_s=1.0, robot_time_bound_s=0.5,
+                               staging_bearing_deg=270.0,
                                planning_time_s=0.1, disturbed=(),
                                picks=2, picks_substituted=0, recovery_counts={}, slides=0,
                                pushes=0, push_errors=(), pulls=0, pull_errors=())

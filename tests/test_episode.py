@@ -43,6 +43,9 @@ def test_a_small_scene_is_retrieved_in_physics_without_disturbing_anything() -> 
     # the same moves at the arm's limits take less time, yet not nothing
     assert 0.0 < result.robot_time_bound_s < result.execution_time_s
     assert all(0.0 < s.time_bound_s < s.duration_s for s in result.steps)
+    # where the relocated objects went is recorded with where the table stood
+    assert result.staging_bearing_deg == 270.0
+    assert result.to_json_dict()["staging_bearing_deg"] == 270.0
 
 
 def test_an_event_that_unblocks_the_target_shortens_the_plan() -> None:

@@ -310,6 +310,7 @@ def _run(job: Job) -> dict[str, Any]:
             "relocations": len(episode.relocations),
             "execution_time_s": round(episode.execution_time_s, 3),
             "robot_time_bound_s": round(episode.robot_time_bound_s, 3),
+            "staging_bearing_deg": episode.staging_bearing_deg,
             "planning_time_s": round(episode.planning_time_s, 4),
             "disturbed": len(episode.disturbed),
             "disturbed_detail": [f"{d.object}:{d.moved_m:.3f}m/{d.tilted_deg:.1f}deg"

@@ -67,7 +67,7 @@ from tamp.scene import Scene, SceneError
 from tamp.sim.control import Controller, ControlOptions, FrameHook
 from tamp.sim.interpreter import SegmentInterpreter
 from tamp.sim.snapshot import copy_state
-from tamp.sim.world import World
+from tamp.sim.world import World, staging_bearing
 from tamp.task.geometry import Layout, trapped
 from tamp.task.hand import DISC
 from tamp.task.methods import get_method
@@ -343,7 +343,8 @@ def run_episode(scenario: Scenario | Scene, options: EpisodeOptions | None = Non
             disturbed=episode.disturbed(), push_errors=tuple(episode.push_errors),
             pull_errors=tuple(episode.pull_errors),
             events_applied=tuple(episode.events.applied),
-            initial_plan=episode.initial_plan, budget=options.motion.motion.budget)
+            initial_plan=episode.initial_plan, budget=options.motion.motion.budget,
+            staging_bearing_deg=staging_bearing(scenario.scene, world.robot))
     finally:
         if planning is not None:
             planning.close()

@@ -194,6 +194,8 @@ class EpisodeResult:
     events_applied: tuple[str, ...] = ()
     initial_plan: tuple[str, ...] = ()
     budget: str = "count"  # what stopped the OMPL searches: "count" (checks) or "wall" (s)
+    #: where the staging table stood seen from the base (deg; the robot's or the scene's)
+    staging_bearing_deg: float | None = None
 
     @property
     def placements(self) -> dict[str, tuple[float, float]]:
@@ -265,6 +267,7 @@ class EpisodeResult:
             "initial_plan": list(self.initial_plan),
             "placements": {k: [round(v[0], 4), round(v[1], 4)] for k, v in
                            self.placements.items()},
+            "staging_bearing_deg": self.staging_bearing_deg,
             "execution_time_s": round(self.execution_time_s, 3),
             "robot_time_bound_s": round(self.robot_time_bound_s, 3),
             "planning_time_s": round(self.planning_time_s, 3),
