@@ -19,8 +19,12 @@ A path is a polyline of waypoints (rad) that was collision-checked segment by se
   time-optimal profile), and when ``corner_tolerance == 0``. A reversal (a turn of ~180 deg)
   is always a stop.
 * :func:`cartesian_trajectory` times a joint path whose end-effector follows a straight line
-  (approach and retreat) at the slow constant speed :data:`APPROACH_SPEED`, stretched wherever a
-  joint would exceed its velocity limit.
+  (approach and retreat) at the slow constant speed :data:`APPROACH_SPEED`, or at a speed per
+  segment with ramps between them (:meth:`tamp.executor.arm.Arm.through`: slow near objects,
+  fast away from them), stretched wherever a joint would exceed its velocity limit.
+* :func:`off_path` lists the configurations where a rounded trajectory leaves its polyline,
+  for a collision checker to pass (:meth:`tamp.executor.arm.Arm.timed` rounds corners wider
+  than the default where the path's checker allows).
 
 Trajectories are plain data (:class:`Trajectory`: times and positions, linearly interpolated);
 TOPP-RA and trapezoidal results are stored densely (every ``sample_dt``, default 10 ms).
