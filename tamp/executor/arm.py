@@ -241,14 +241,14 @@ class Arm:
 
         An action ends where its last move leaves the arm (a put-down at the staging table
         goes on from there, with no stop at home); the hand reshapes before the transit
-        leaves. Where the hand cannot reshape where the arm stands (a shape on the way, at
-        :data:`RESHAPE_STEPS`, or the new one itself meets something), or OMPL's first
-        attempt finds no way from there, the
-        arm first goes home with the hand as it is, and the transit starts from there, as
-        every transit did before actions went on from where the last one ended. (On the
-        default scene the transit out of the shelf after a push, the hand opened to fit the
-        next object, found no way in 160,000 checks, where home and on from there took 5,000:
-        the bigger budget is kept for the way from home.)
+        leaves. The arm first goes home with the hand as it is, and the transit starts from
+        there, as every transit did before actions went on from where the last one ended,
+        where the hand cannot reshape where the arm stands (a shape on the way, at
+        :data:`RESHAPE_STEPS`, or the new one itself meets something), or where OMPL's first
+        attempt finds no way from there. (On the default scene the transit out of the shelf
+        after a push, the hand opened to fit the next object, found no way in 160,000
+        checks, where home and on from there took 5,000: the bigger budget is kept for the
+        way from home.)
         """
         world = self.world
         q_start, fingers_now = here
