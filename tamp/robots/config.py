@@ -214,9 +214,10 @@ class RobotConfig:
         finger open and pointing down, the others closed: :mod:`tamp.executor.push`), or
         ``None``: it does not, and an episode only grasps.
     max_cartesian_speed : float | None
-        The maker's published maximum speed of the tool (m/s), for the robot-time bound
-        (:mod:`tamp.motion.bound`); ``None``: not known, and the bound runs Cartesian moves at
-        their planned speed.
+        The maker's published maximum speed of the tool (m/s): the robot-time bound runs
+        Cartesian moves at it (:mod:`tamp.motion.bound`), and the arm's own lines never go
+        faster (``MotionSettings.clear_speed``); ``None``: not known, and the bound runs
+        Cartesian moves at their planned speed.
     staging_bearing_deg : float
         Where the staging table stands, seen from the base (deg, world frame, counter-clockwise
         from +x, a multiple of 90; the shelf is at +y): 270 behind the robot (the JACO), 0 to
