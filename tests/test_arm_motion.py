@@ -48,7 +48,7 @@ def test_a_corner_is_rounded_as_far_as_the_paths_checker_allows(world) -> None:
     arm = _arm(world)
     path = arm.home + _TURNS
     exact = arm.timed(path)
-    with make_collision_fn(world) as checker:
+    with world.preserved(), make_collision_fn(world) as checker:
         rounded = arm.timed(path, checker=checker)
     assert rounded.duration < exact.duration - 0.1
     assert len(off_path(rounded, path)) > 0, "it leaves the checked polyline at the corner"
@@ -58,8 +58,30 @@ def test_a_corner_the_checker_refuses_stays_within_the_margins_tolerance(world) 
     arm = _arm(world)
     path = arm.home + _TURNS
     refusing = _Refusing(path)
-    kept = arm.timed(path, checker=refusing)
+    with world.preserved():
+        kept = arm.timed(path, checker=refusing)
     assert refusing.asked > 0
+    assert kept.duration == pytest.approx(arm.timed(path).duration)
+    assert len(off_path(kept, path)) == 0
+
+
+def test_a_corner_near_an_object_is_not_rounded_though_the_checker_passes_it(
+        world, monkeypatch) -> None:
+    # the arm runs through a rounded corner at speed, and its tracking error in physics is
+    # larger than the margin there: a corner within 3 cm of an object keeps the 1e-3 rad arc
+    # (the clearance itself is measured as a line's is, below)
+    arm = _arm(world)
+    path = arm.home + _TURNS
+    asked = []
+
+    def near(self, qs, poses, held):
+        asked.append(len(qs))
+        return np.ones(len(qs), dtype=bool)
+
+    monkeypatch.setattr(Arm, "_near_objects", near)
+    with world.preserved(), make_collision_fn(world) as checker:
+        kept = arm.timed(path, checker=checker)
+    assert asked and all(n > 0 for n in asked), "the arcs' clearance was measured"
     assert kept.duration == pytest.approx(arm.timed(path).duration)
     assert len(off_path(kept, path)) == 0
 

@@ -32,7 +32,7 @@ from tamp.sim.ik import IKOptions, IKResult, solve_ik, solve_ik_path
 from tamp.sim.world import World
 
 __all__ = ["ARM_MOTION", "CARTESIAN_STEP", "FALLBACK_SPEED_SCALE", "MAX_JOINT_STEP",
-           "RESHAPE_STEPS", "ROUNDED_CORNERS", "Arm",
+           "ARC_CLEARANCE_STRIDE", "RESHAPE_STEPS", "ROUNDED_CORNERS", "Arm",
            "JointMotion", "MotionSettings", "Motions", "Transit"]
 
 #: Cartesian waypoint spacing of approach, lift, retreat, lowering and withdrawal (m).
@@ -49,6 +49,9 @@ ROUNDED_CORNERS = (0.2, 0.05)
 #: home (:meth:`Arm.transit`); the new shape itself is the transit's start check. The finger
 #: joints turn monotonically between the two, so the halfway shape stands for the sweep.
 RESHAPE_STEPS = (0.5,)
+#: Every how many arc configurations (5 mrad apart) a rounded corner's clearance from the
+#: objects is measured (:meth:`Arm.timed`).
+ARC_CLEARANCE_STRIDE = 4
 #: OMPL settings for the 6-DOF arm (see MotionSettings.motion).
 ARM_MOTION = MotionOptions(resolution=0.04, fine_factor=8, range=1.0)
 
@@ -161,9 +164,12 @@ class Arm:
 
         With the ``checker`` (and ``held`` object) the path was planned with, corners are
         rounded as far as that checker allows: each of :data:`ROUNDED_CORNERS` in turn,
-        widest first, is kept if it is faster and every configuration on its arcs (those
-        more than the default 1e-3 rad off the checked path, at 5 mrad) is valid. Otherwise,
-        and without a checker, corners stay within 1e-3 rad (covered by the margin).
+        widest first, is kept if it is faster, every configuration on its arcs (those more
+        than the default 1e-3 rad off the checked path, at 5 mrad) is valid, and on them
+        the arm and the held object keep ``slow_clearance`` from every object (every
+        :data:`ARC_CLEARANCE_STRIDE`-th configuration): the arm runs through a rounded corner
+        at speed, and there its tracking error in physics exceeds the margin. Otherwise, and
+        without a checker, corners stay within 1e-3 rad (covered by the margin).
         """
         robot = self.world.robot
         v_max = robot.max_velocity_array * speed_scale
@@ -172,9 +178,11 @@ class Arm:
         if checker is not None and len(waypoints) > 2:
             for tolerance in ROUNDED_CORNERS:
                 rounded = time_parameterize(waypoints, v_max, a_max, tolerance)
-                # "toppra": faster than stopping at every waypoint (time_parameterize)
-                if rounded.method == "toppra" and all(
-                        checker.is_valid(q, held) for q in off_path(rounded, waypoints)):
+                if rounded.method != "toppra":  # stopping at every waypoint was as fast
+                    continue
+                arcs = off_path(rounded, waypoints)
+                if all(checker.is_valid(q, held) for q in arcs) and \
+                        not self._near_objects(arcs[::ARC_CLEARANCE_STRIDE], None, held).any():
                     return rounded
         return time_parameterize(waypoints, v_max, a_max)
 
@@ -353,11 +361,13 @@ class Arm:
         slow_segment = near[:-1] | near[1:]
         return np.where(slow_segment, slow, fast)
 
-    def _near_objects(self, path: Sequence[np.ndarray], poses: Sequence[np.ndarray],
+    def _near_objects(self, path: Sequence[np.ndarray], poses: Sequence[np.ndarray] | None,
                       held: HeldObject | None) -> np.ndarray:
         """Whether the arm or the held object is within ``slow_clearance`` of an object, at
         each waypoint (pybullet's closest points for the arm; the held object as the upright
-        disc it stays, against the others' footprint discs)."""
+        disc it stays, against the others' footprint discs). ``poses``: the grasp frame at
+        each waypoint (4x4), default by forward kinematics. Moves the world's arm and hand:
+        run inside :meth:`World.preserved`."""
         world, clearance = self.world, self.settings.slow_clearance
         p, cid = world.p, world.client
         others = [i for i in world.object_ids if held is None or i != held.object_id]
@@ -370,13 +380,15 @@ class Arm:
             xy = np.array([world.object_pose(i).position[:2] for i in others]).reshape(-1, 2)
             radii = np.array([o.radius for o in specs])
             tops = np.array([o.height for o in specs])
-        for k, (q, world_from_grasp) in enumerate(zip(path, poses, strict=True)):
+        for k, q in enumerate(path):
             world.set_arm(q)
             if any(p.getClosestPoints(world.robot_id, body, clearance, physicsClientId=cid)
                    for body in bodies):
                 near[k] = True
                 continue
             if held is not None and len(specs):
+                world_from_grasp = (poses[k] if poses is not None
+                                    else world.link_pose(world.robot.grasp_frame_link))
                 world_from_object = world_from_grasp @ held.matrix
                 centre = world_from_object[:3, 3]
                 bottom = centre[2] - spec.height / 2.0

@@ -43,11 +43,12 @@ def plan_delivery(arm: Arm, held: HeldObject, q_start: np.ndarray, checkers: Che
     """Bring the held target back to the home configuration."""
     with arm.world.preserved():
         query = arm.joint_motion(q_start, arm.home, checkers.holding, held)
-    result = query.result
-    if not result.success:
-        return planner_failure(Stage.TRANSFER, held.object_id, "delivery to home", result.reason)
-    transfer = Segment(SegmentKind.MOVE, "transfer",
-                       arm.timed(result.path, checker=checkers.holding, held=held))
+        result = query.result
+        if not result.success:
+            return planner_failure(Stage.TRANSFER, held.object_id, "delivery to home",
+                                   result.reason)
+        transfer = Segment(SegmentKind.MOVE, "transfer",
+                           arm.timed(result.path, checker=checkers.holding, held=held))
     return Motions((transfer,),
                    np.asarray(result.path[-1]), result.planner,
                    (query.retried_after,) if query.retried_after else ())
