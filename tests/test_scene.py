@@ -192,11 +192,14 @@ def test_a_scene_may_set_the_robots_mount_height_and_round_trips_it() -> None:
     assert Scene.from_dict(json.loads(scene.to_json())) == scene
 
 
-@pytest.mark.parametrize(("value", "message"), [("low", "robot.mount_height must be a number"),
-                                               (-2.5, "robot.mount_height must be between")])
-def test_a_bad_mount_height_is_named(value, message: str) -> None:
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("mount_height", "low", "robot.mount_height must be a number"),
+    ("mount_height", -2.5, "robot.mount_height must be between"),
+    ("staging_bearing_deg", 45, "robot.staging_bearing_deg must be a multiple of 90"),
+    ("staging_bearing_deg", "left", "robot.staging_bearing_deg must be a number")])
+def test_a_bad_mount_height_or_staging_bearing_is_named(key: str, value, message: str) -> None:
     data = minimal()
-    data["robot"]["mount_height"] = value
+    data["robot"][key] = value
     rejects(data, message)
 
 
@@ -213,15 +216,6 @@ def test_a_scene_may_say_where_the_staging_table_stands_and_round_trips_it() -> 
     scene = Scene.from_dict(data)
     assert staging_bearing(scene) == 0.0
     assert Scene.from_dict(json.loads(scene.to_json())) == scene
-
-
-@pytest.mark.parametrize(("value", "message"),
-                         [(45, "robot.staging_bearing_deg must be a multiple of 90"),
-                          ("left", "robot.staging_bearing_deg must be a number")])
-def test_a_bad_staging_bearing_is_named(value, message: str) -> None:
-    data = minimal()
-    data["robot"]["staging_bearing_deg"] = value
-    rejects(data, message)
 
 
 def test_a_scene_with_its_own_staging_table_gets_its_own_reach_key() -> None:
