@@ -393,13 +393,13 @@ class PickPlanner:
               ) -> tuple[Motions, GraspPoses] | PlanFailure:
         """Plan transit, approach, close, lift and retreat for pulling ``obj`` out along phi
         (or sliding along it, then out along ``slide.exit_phi``); ``seeds``: the grasp IK's
-        first seeds (default the arm's configuration, then home)."""
+        first seeds (default home; the transit starts where the arm stands)."""
         arm, scene = self.arm, self._scene
         world = arm.world
         here = arm.here()
         # IK is seeded from home wherever the arm stands: the branches the reach model was
         # measured with, which OMPL reaches in fewer checks than those near the table
-        q_start = arm.home
+        q_seed = arm.home
         u = (math.cos(phi), math.sin(phi))
         closing = [n.id for n in map(scene.object, checkers.near)
                    if (n.x - obj.x) * u[0] + (n.y - obj.y) * u[1] > 1e-9]
@@ -408,11 +408,11 @@ class PickPlanner:
                                f"{math.degrees(phi) % 360:.1f} deg would close on "
                                f"{', '.join(closing)}")
         with world.preserved():
-            poses, ik = self._closable_grasp(obj, phi, q_start, checkers, slide, full_retreat,
+            poses, ik = self._closable_grasp(obj, phi, q_seed, checkers, slide, full_retreat,
                                              seeds)
             held = HeldObject(obj.id, poses.grasp_from_object)
             if ik is None:
-                blocking = self._objects_in_the_way(poses, obj.id, q_start, checkers)
+                blocking = self._objects_in_the_way(poses, obj.id, q_seed, checkers)
                 if blocking:
                     return PlanFailure(Stage.APPROACH, obj.id, f"the hand would hit "
                                        f"{', '.join(blocking)} at the grasp of {obj.id}",
